@@ -1,0 +1,36 @@
+# The paper's case study (Chen & Bai 2015, section 4, figures 7-10): a cylindrical heat
+# source in unsaturated soil.  Material, source and initial state are the paper's.
+scene: cylinder
+material:
+  thermal_diffusivity: 1.0e-6           # lambda, m^2/s
+  moisture_diffusivity: 1.5e-6          # D_w, m^2/s
+  thermal_moisture_diffusivity: 1.0e-8  # D_T, m^2/(s K)
+initial:
+  temperature: 20.0                     # T0, degC
+  moisture: 0.25                        # volumetric water content (printed "0.25%")
+source:
+  radius: 0.5                           # R, m (d = 1 m)
+  strength: 2.0e-4                      # phi, K/s
+domain:
+  # 10 source radii.  The paper's soil is unbounded, but an unbounded plane has no
+  # steady state (theta grows like log t), and the paper's late curves settle; a held
+  # edge at 5 m gives that steady state, while for the first ~20 days heat has not
+  # reached it (the exact solutions of the bounded and unbounded problems agree to 1e-8
+  # within r <= 2 m at 5 days).  Its slowest mode decays in b^2 / (2.405^2 lambda) = 50
+  # days, so 300 days is six e-foldings from steady.
+  radius: 5.0
+particles:
+  # R/10: ten rings across the source, 31,800 particles; the source edge is a ring
+  # boundary, so the source is represented exactly.
+  arrangement: annular
+  spacing: 0.05
+  kernel: gaussian
+  smoothing_ratio: 1.0
+time:
+  # One day to 300 days, roughly logarithmic: the paper shows early growth and the
+  # approach to steady state.  TR-BDF2 with a 2-hour step: second order and L-stable,
+  # it needs 3,600 steps where explicit Euler at its limit (~200 s) needs 130,000.
+  end: 2.592e7
+  outputs: [86400.0, 172800.0, 432000.0, 864000.0, 1.728e6, 2.592e6, 5.184e6, 8.64e6, 1.296e7, 1.728e7, 2.592e7]
+  step: 7200.0
+  integrator: trbdf2

@@ -1,0 +1,175 @@
+"""Exact solutions of the paper's equations (9)-(10) for its two scenes.
+
+theta: the temperature rise T - T0, K.  w: the change of volumetric water content.
+
+The coupling is one-way and linear, so w follows from theta in closed form.  Write
+Theta_k for the temperature rise of a medium with diffusivity k (same source).  Then
+
+    w = D_T / (lambda - D_w) * (Theta_lambda - Theta_Dw)        (lambda != D_w)
+
+solves w' = D_T lap(theta) + D_w lap(w) with w = 0 at t = 0 and on any boundary where
+theta is held; check by substitution, using k lap(Theta_k) = Theta_k' - source.  As
+D_w -> lambda it becomes D_T dTheta_k/dk at k = lambda, and because Theta_k(t) =
+F(k t) / k for every scene here, dTheta/dk = (t Theta'(t) - Theta) / k.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import special, stats
+
+# Below this relative difference between lambda and D_w the difference quotient loses
+# digits; the derivative form is then exact to O(difference^2).
+_EQUAL_DIFFUSIVITIES = 1e-6
+
+_GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(160)
+
+
+def _time_integral(rate, t: float, shape) -> np.ndarray:
+    """int_0^t rate(s) ds for a rate with sqrt(s)-type behaviour at s = 0 (s = t v^2)."""
+    if t == 0:
+        return np.zeros(shape)
+    v = 0.5 * (_GAUSS_NODES + 1.0)
+    s = t * v**2
+    total = np.zeros(shape)
+    for si, vi, wi in zip(s, v, _GAUSS_WEIGHTS):
+        total += wi * rate(si) * 2.0 * t * vi * 0.5
+    return total
+
+
+# -- the rod (paper section 3.3) ------------------------------------------------------------
+
+
+def _iierfc(z):
+    """The second repeated integral of erfc."""
+    return 0.25 * ((1 + 2 * z**2) * special.erfc(z) - 2 * z * np.exp(-(z**2)) / np.sqrt(np.pi))
+
+
+def rod_temperature_rise(x, t, diffusivity, half_width, strength):
+    """theta(x, t) on an unbounded line, source ``strength`` on |x| < half_width, K.
+
+    The paper's double integral in closed form: the x' integral gives erf terms and
+    int_0^t erf(c / (2 sqrt(k s))) ds = t - 4 t i2erfc(|c| / (2 sqrt(k t))) for c > 0.
+    """
+    x = np.asarray(x, dtype=float)
+    if t <= 0:
+        return np.zeros_like(x)
+    scale = 2.0 * np.sqrt(diffusivity * t)
+    total = np.zeros_like(x)
+    for c in (half_width - x, half_width + x):
+        total += np.sign(c) * (t - 4.0 * t * _iierfc(np.abs(c) / scale))
+    return 0.5 * strength * total
+
+
+def rod_temperature_rise_quadrature(x, t, diffusivity, half_width, strength):
+    """The paper's integral by direct double quadrature (an independent check; slow)."""
+    from scipy import integrate
+
+    def one(xi):
+        def inner(s):
+            if s <= 0:
+                return strength * float(abs(xi) < half_width)
+            root = np.sqrt(4 * diffusivity * s)
+            return 0.5 * strength * (special.erf((half_width - xi) / root) + special.erf((half_width + xi) / root))
+
+        return integrate.quad(lambda u: inner(t - u * u) * 2 * u, 0, np.sqrt(t), epsabs=1e-13, epsrel=1e-12, limit=200)[0]
+
+    return np.array([one(xi) for xi in np.atleast_1d(x)])
+
+
+# -- the cylinder in an unbounded plane -----------------------------------------------------
+
+
+def _disk_fraction(r, radius, diffusivity, s):
+    """Share of a Gaussian of variance 2 k s per axis, centred at distance r, inside the disk."""
+    var = 2.0 * diffusivity * s
+    return stats.ncx2.cdf(radius**2 / var, 2, r**2 / var)
+
+
+def _with_unique_radii(fn, r):
+    r = np.asarray(r, dtype=float)
+    uniq, inverse = np.unique(np.round(r, 12), return_inverse=True)
+    return fn(uniq)[inverse].reshape(r.shape)
+
+
+def cylinder_temperature_rise(r, t, diffusivity, radius, strength):
+    """theta(r, t) around a disk source (radius, strength) in an unbounded plane, K."""
+    def theta(rr):
+        return strength * _time_integral(lambda s: _disk_fraction(rr, radius, diffusivity, s), t, rr.shape)
+
+    return _with_unique_radii(theta, r)
+
+
+def cylinder_moisture_change(r, t, thermal_diffusivity, moisture_diffusivity,
+                             thermal_moisture_diffusivity, radius, strength):
+    """w(r, t) in an unbounded plane, any lambda, D_w, D_T (lambda = D_w included)."""
+    lam, dw, dt_coef = thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity
+    if abs(lam - dw) <= _EQUAL_DIFFUSIVITIES * lam:
+        k = 0.5 * (lam + dw)
+        rate = _with_unique_radii(lambda rr: strength * _disk_fraction(rr, radius, k, t), r) if t > 0 else 0.0
+        return dt_coef * (t * rate - cylinder_temperature_rise(r, t, k, radius, strength)) / k
+    return dt_coef / (lam - dw) * (
+        cylinder_temperature_rise(r, t, lam, radius, strength)
+        - cylinder_temperature_rise(r, t, dw, radius, strength)
+    )
+
+
+# -- the cylinder inside a finite disk held at the initial state ----------------------------
+
+
+def steady_temperature_rise(r, thermal_diffusivity, radius, strength, boundary_radius):
+    """theta as t -> infinity, with theta = 0 at r = boundary_radius, K."""
+    r = np.asarray(r, dtype=float)
+    q = strength * radius**2 / (2.0 * thermal_diffusivity)
+    inside = strength / (4.0 * thermal_diffusivity) * (radius**2 - r**2) + q * np.log(boundary_radius / radius)
+    outside = q * np.log(boundary_radius / np.maximum(r, 1e-300))
+    return np.where(r <= radius, inside, outside)
+
+
+def steady_moisture_change(r, thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity,
+                           radius, strength, boundary_radius):
+    """w as t -> infinity: D_T theta + D_w w is harmonic and zero on the boundary."""
+    theta = steady_temperature_rise(r, thermal_diffusivity, radius, strength, boundary_radius)
+    return -thermal_moisture_diffusivity / moisture_diffusivity * theta
+
+
+def _bessel_modes(boundary_radius, diffusivity, t, floor=1e-17, most=20000):
+    """Zeros j_n of J0 needed for the transient: terms decay as exp(-k j_n^2 t / b^2)."""
+    if t > 0:
+        needed = boundary_radius * np.sqrt(-np.log(floor) / (diffusivity * t))
+        n = int(min(most, max(50, needed / np.pi + 10)))
+    else:
+        n = most
+    return special.jn_zeros(0, n)
+
+
+def finite_cylinder_temperature_rise(r, t, diffusivity, radius, strength, boundary_radius):
+    """theta(r, t) inside a disk of radius boundary_radius held at theta = 0 (Fourier-Bessel)."""
+    b = boundary_radius
+    zeros = _bessel_modes(b, diffusivity, t)
+
+    def theta(rr):
+        # Source coefficients of phi H(R - r) in the J0(j_n r / b) basis, and each mode's
+        # steady amplitude; the transient is the steady state minus the decaying modes.
+        coef = 2.0 * strength * radius * special.j1(zeros * radius / b) / (b * zeros * special.j1(zeros) ** 2)
+        amp = coef * b**2 / (diffusivity * zeros**2) * np.exp(-diffusivity * zeros**2 * t / b**2)
+        modes = special.j0(np.outer(rr, zeros) / b)
+        steady = steady_temperature_rise(rr, diffusivity, radius, strength, b)
+        return steady - modes @ amp
+
+    return _with_unique_radii(theta, r)
+
+
+def finite_cylinder_moisture_change(r, t, thermal_diffusivity, moisture_diffusivity,
+                                    thermal_moisture_diffusivity, radius, strength, boundary_radius):
+    """w(r, t) inside the held disk; the same construction as the unbounded case."""
+    lam, dw, dt_coef = thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity
+    args = (radius, strength, boundary_radius)
+    if abs(lam - dw) <= _EQUAL_DIFFUSIVITIES * lam:
+        k = 0.5 * (lam + dw)
+        eps = 1e-4 * k  # dTheta/dk by a central difference: O(eps^2) = 1e-8 relative
+        return dt_coef * (finite_cylinder_temperature_rise(r, t, k + eps, *args)
+                          - finite_cylinder_temperature_rise(r, t, k - eps, *args)) / (2 * eps)
+    return dt_coef / (lam - dw) * (
+        finite_cylinder_temperature_rise(r, t, lam, *args) - finite_cylinder_temperature_rise(r, t, dw, *args)
+    )

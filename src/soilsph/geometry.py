@@ -1,0 +1,157 @@
+"""Particle arrangements: positions, volumes and the share of each particle in the source.
+
+Geometry knows nothing of kernels or time.  Every arrangement returns the domain's
+particles first and then a held far-field layer (``n_inner`` splits them): the layer
+is at least ``far_depth`` deep outside the domain and stands for soil that keeps its
+initial state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Relative slack when deciding whether a centre lies on a boundary (round-off in i * spacing).
+_EDGE_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Particles:
+    position: np.ndarray  # (n, dim), m
+    volume: np.ndarray  # (n,), m^dim
+    source_fraction: np.ndarray  # (n_inner,), share of phi each domain particle receives
+    n_inner: int  # particles [0, n_inner) are the domain; the rest are held
+    spacing: float  # the spacing actually used, m (annular rounds it, see annular())
+
+    @property
+    def dim(self) -> int:
+        return self.position.shape[1]
+
+    @property
+    def radius(self) -> np.ndarray:
+        """Distance of every particle from the source centre, m."""
+        return np.sqrt(np.sum(self.position**2, axis=1))
+
+
+# -- the exact share of a cell inside the source ------------------------------------------
+
+
+def _interval_overlap(lo: np.ndarray, hi: np.ndarray, a: float) -> np.ndarray:
+    return np.clip(np.minimum(hi, a) - np.maximum(lo, -a), 0.0, None)
+
+
+def _quadrant_disk_area(x: np.ndarray, y: np.ndarray, radius: float) -> np.ndarray:
+    """Signed area of the disk inside the rectangle spanned by the origin and (x, y)."""
+    sign = np.sign(x) * np.sign(y)
+    x = np.minimum(np.abs(x), radius)
+    y = np.minimum(np.abs(y), radius)
+    # The circle leaves the top edge y at u_star; beyond it the disk's boundary bounds the area.
+    u_star = np.minimum(np.sqrt(np.maximum(radius**2 - y**2, 0.0)), x)
+
+    def primitive(u):  # integral of sqrt(R^2 - u^2) du
+        return 0.5 * (u * np.sqrt(np.maximum(radius**2 - u**2, 0.0)) + radius**2 * np.arcsin(u / radius))
+
+    return sign * (u_star * y + primitive(x) - primitive(u_star))
+
+
+def _square_disk_fraction(centre: np.ndarray, side: float, radius: float) -> np.ndarray:
+    x0, x1 = centre[:, 0] - side / 2, centre[:, 0] + side / 2
+    y0, y1 = centre[:, 1] - side / 2, centre[:, 1] + side / 2
+    q = lambda x, y: _quadrant_disk_area(x, y, radius)  # noqa: E731
+    return (q(x1, y1) - q(x0, y1) - q(x1, y0) + q(x0, y0)) / side**2
+
+
+def _centre_rule(distance: np.ndarray, limit: float) -> np.ndarray:
+    return (distance <= limit * (1 + _EDGE_TOL)).astype(float)
+
+
+# -- arrangements -------------------------------------------------------------------------
+
+
+def line(spacing: float, half_length: float, far_depth: float, half_width: float, rule: str) -> Particles:
+    """A uniform line with a particle at the source centre (the paper's rod)."""
+    n_far = int(np.ceil((half_length + far_depth) / spacing * (1 + _EDGE_TOL)))
+    x = np.arange(-n_far, n_far + 1) * spacing
+    inner = np.abs(x) <= half_length * (1 + _EDGE_TOL)
+    x = np.concatenate([x[inner], x[~inner]])
+    n_inner = int(inner.sum())
+    xi = x[:n_inner]
+    if rule == "centre":
+        frac = _centre_rule(np.abs(xi), half_width)
+    else:
+        frac = _interval_overlap(xi - spacing / 2, xi + spacing / 2, half_width) / spacing
+    return Particles(x[:, None], np.full(x.size, spacing), frac, n_inner, spacing)
+
+
+def _lattice(points: np.ndarray, spacing: float, radius: float, far_depth: float,
+             source_radius: float, rule: str) -> Particles:
+    dist = np.hypot(points[:, 0], points[:, 1])
+    inner = dist <= radius * (1 + _EDGE_TOL)
+    keep = dist <= radius + far_depth + spacing
+    pos = np.concatenate([points[inner], points[keep & ~inner]])
+    n_inner = int(inner.sum())
+    if rule == "centre":
+        frac = _centre_rule(dist[inner], source_radius)
+    else:
+        frac = _square_disk_fraction(pos[:n_inner], spacing, source_radius)
+    return Particles(pos, np.full(len(pos), spacing**2), frac, n_inner, spacing)
+
+
+def _lattice_rows(spacing: float, extent: float) -> tuple[np.ndarray, np.ndarray]:
+    n = int(np.ceil(extent / spacing)) + 1
+    idx = np.arange(-n, n + 1)
+    ix, iy = np.meshgrid(idx, idx, indexing="xy")
+    return ix.astype(float), iy
+
+
+def rectangular(spacing, radius, far_depth, source_radius, rule) -> Particles:
+    """Square lattice with a particle at the source centre; cells are spacing x spacing squares."""
+    ix, iy = _lattice_rows(spacing, radius + far_depth + spacing)
+    pts = np.column_stack([ix.ravel() * spacing, iy.ravel() * spacing])
+    return _lattice(pts, spacing, radius, far_depth, source_radius, rule)
+
+
+def staggered(spacing, radius, far_depth, source_radius, rule) -> Particles:
+    """Square lattice with every other row shifted by half a spacing (bricks of one cell each)."""
+    ix, iy = _lattice_rows(spacing, radius + far_depth + spacing)
+    ix = ix + 0.5 * (iy % 2)
+    pts = np.column_stack([ix.ravel() * spacing, iy.ravel() * spacing])
+    return _lattice(pts, spacing, radius, far_depth, source_radius, rule)
+
+
+def annular(spacing, radius, far_depth, source_radius, rule) -> Particles:
+    """Concentric rings with exactly equal radial spacing (the paper's figure 4).
+
+    The ring spacing is the requested spacing rounded so that the source radius is a
+    whole number of rings: each ring's annulus then lies wholly inside or outside the
+    source.  Ring k (k = 1, 2, ...) sits mid-annulus at (k - 1/2) * spacing and holds
+    round(2 pi r_k / spacing) particles, which share the annulus's area.  The last
+    domain annulus is stretched or shrunk (by under half a spacing) to end exactly at
+    the domain radius, so the volumes sum to the domain's area.
+    """
+    spacing = source_radius / max(1, round(source_radius / spacing))
+    n_inner_rings = max(1, round(radius / spacing))
+    edges = np.arange(n_inner_rings + 1) * spacing
+    edges[-1] = radius
+    n_far_rings = int(np.ceil(far_depth / spacing)) + 1
+    edges = np.concatenate([edges, radius + np.arange(1, n_far_rings + 1) * spacing])
+    inner_edge, outer_edge = edges[:-1], edges[1:]
+    ring_r = 0.5 * (inner_edge + outer_edge)
+    counts = np.maximum(1, np.rint(2 * np.pi * ring_r / spacing)).astype(int)
+    ring_area = np.pi * (outer_edge**2 - inner_edge**2)
+    ring_of = np.repeat(np.arange(len(ring_r)), counts)
+    start = np.repeat(np.cumsum(counts) - counts, counts)
+    angle = 2 * np.pi * (np.arange(ring_of.size) - start) / counts[ring_of]
+    pos = np.column_stack([ring_r[ring_of] * np.cos(angle), ring_r[ring_of] * np.sin(angle)])
+    volume = (ring_area / counts)[ring_of]
+    n_inner = int(counts[:n_inner_rings].sum())
+    if rule == "centre":
+        frac = _centre_rule(ring_r[ring_of[:n_inner]], source_radius)
+    else:
+        r0, r1 = inner_edge[ring_of[:n_inner]], outer_edge[ring_of[:n_inner]]
+        frac = np.clip((source_radius**2 - r0**2) / (r1**2 - r0**2), 0.0, 1.0)
+    return Particles(pos, volume, frac, n_inner, spacing)
+
+
+PLANE_ARRANGEMENTS = {"rectangular": rectangular, "staggered": staggered, "annular": annular}

@@ -1,0 +1,102 @@
+"""The Brookshaw Laplacian (paper equation 6), assembled once over fixed particles.
+
+    (L A)_i = sum_j V_j c_ij (A_j - A_i),   c_ij = -2 (1/r_ij) dW/dr (r_ij) > 0
+
+Rows are the domain particles only.  Held far-field particles keep A = 0 (the
+initial state) so they enter through the diagonal alone.  The result is plain CSR
+arrays (off-diagonal part) and a diagonal, for the numba loops and for scipy.sparse.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from .geometry import Particles
+from .kernels import KERNELS
+
+
+@dataclass(frozen=True)
+class Operator:
+    indptr: np.ndarray  # int64 (n + 1,)
+    indices: np.ndarray  # int32 (nnz,), column of each off-diagonal entry
+    weights: np.ndarray  # float64 (nnz,), V_j c_ij, 1/m^2
+    diagonal: np.ndarray  # float64 (n,), -sum over all neighbours (held ones too), 1/m^2
+    volume: np.ndarray  # float64 (n,), the rows' particle volumes
+
+    @property
+    def size(self) -> int:
+        return self.diagonal.size
+
+    @property
+    def nnz(self) -> int:
+        return self.weights.size
+
+    def matrix(self) -> sp.csr_matrix:
+        """L as a scipy CSR matrix (diagonal included)."""
+        off = sp.csr_matrix((self.weights, self.indices, self.indptr), shape=(self.size, self.size))
+        return (off + sp.diags(self.diagonal)).tocsr()
+
+    def symmetric_matrix(self) -> sp.csr_matrix:
+        """M^(1/2) L M^(-1/2): symmetric, with the same (real, <= 0) eigenvalues as L."""
+        s = np.sqrt(self.volume)
+        return (sp.diags(s) @ self.matrix() @ sp.diags(1.0 / s)).tocsr()
+
+    def gershgorin_bound(self) -> float:
+        """An upper bound on the spectral radius of L, 1/m^2 (Gershgorin, on rows)."""
+        row_sums = np.add.reduceat(self.weights, self.indptr[:-1]) if self.nnz else 0.0
+        row_sums = np.where(np.diff(self.indptr) > 0, row_sums, 0.0)
+        return float(np.max(np.abs(self.diagonal) + row_sums))
+
+
+def neighbour_pairs(position: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All pairs i < j closer than ``reach``, with their distances."""
+    tree = cKDTree(position)
+    pairs = tree.query_pairs(reach, output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    dist = np.sqrt(np.sum((position[i] - position[j]) ** 2, axis=1))
+    return i, j, dist
+
+
+def assemble(particles: Particles, kernel: str, smoothing_ratio: float, corrected: bool = False) -> Operator:
+    """Build L for ``particles``.
+
+    ``corrected`` rescales each pair by the mean of its two particles' factors that make
+    the operator exact for a quadratic field, sum_j V_j c_ij r_ij^2 = 2 dim, which removes
+    the bias from the truncated kernel and from irregular spacing while keeping the
+    pair weights symmetric (so heat is conserved).
+    """
+    spec = KERNELS[kernel]
+    h = smoothing_ratio * particles.spacing
+    dim = particles.dim
+    i, j, dist = neighbour_pairs(particles.position, spec.support * h)
+    c = 2.0 * spec.minus_gradient_over_r(dist, h, dim)
+    vol = particles.volume
+    if corrected:
+        second_moment = np.bincount(i, vol[j] * c * dist**2, minlength=vol.size)
+        second_moment += np.bincount(j, vol[i] * c * dist**2, minlength=vol.size)
+        factor = 2.0 * dim / second_moment
+        # Held particles far out lack part of their support; a pair with one uses the
+        # domain particle's factor alone (i < j, so i is the domain side).
+        held = j >= particles.n_inner
+        c = c * np.where(held, factor[i], 0.5 * (factor[i] + factor[j]))
+    n = particles.n_inner
+    rows = np.concatenate([i, j])
+    cols = np.concatenate([j, i])
+    vals = np.concatenate([vol[j] * c, vol[i] * c])
+    in_domain = rows < n
+    rows, cols, vals = rows[in_domain], cols[in_domain], vals[in_domain]
+    diagonal = -np.bincount(rows, vals, minlength=n)
+    both = cols < n
+    off = sp.csr_matrix((vals[both], (rows[both], cols[both])), shape=(n, n))
+    off.sort_indices()
+    return Operator(
+        indptr=off.indptr.astype(np.int64),
+        indices=off.indices.astype(np.int32),
+        weights=off.data.astype(np.float64),
+        diagonal=diagonal,
+        volume=vol[:n].copy(),
+    )

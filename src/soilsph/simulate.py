@@ -1,0 +1,209 @@
+"""From a validated scenario to a labelled xarray.Dataset: the engine's driver.
+
+scenario -> particles -> operator -> integrator -> Dataset.  It writes no files.
+"""
+
+from __future__ import annotations
+
+import time as _time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+
+from . import __version__, loops, scenes
+from .geometry import Particles
+from .integrators import INTEGRATORS, Integrator, State
+from .operator import Operator, assemble
+from .scenario import Cylinder, Rod
+from .system import LinearSystem, StabilityError
+from .variables import attrs, dims
+
+
+class InadmissibleMoistureWarning(UserWarning):
+    """The volumetric water content left [0, 1]: the linear model is outside its physics."""
+
+
+@dataclass
+class Engine:
+    """Everything built once for a scenario: fixed particles, their operator and system."""
+
+    scenario: Rod | Cylinder
+    particles: Particles
+    operator: Operator
+    system: LinearSystem
+    setup_wall_time: float
+
+    @classmethod
+    def build(cls, scenario: Rod | Cylinder) -> "Engine":
+        start = _time.perf_counter()
+        particles = scenes.build_particles(scenario)
+        p = scenario.particles
+        op = assemble(particles, p.kernel, p.smoothing_ratio, corrected=p.operator == "corrected")
+        m = scenario.material
+        source = scenario.source.strength * particles.source_fraction
+        if scenario.has_moisture:
+            system = LinearSystem(op, m.thermal_diffusivity, source, m.moisture_diffusivity,
+                                  m.thermal_moisture_diffusivity)
+        else:
+            system = LinearSystem(op, m.thermal_diffusivity, source)
+        system.spectral_radius()  # part of set-up: the stability limit comes from it
+        return cls(scenario, particles, op, system, _time.perf_counter() - start)
+
+    def integrator(self) -> Integrator:
+        t = self.scenario.time
+        return INTEGRATORS[t.integrator](self.system, t.step)
+
+
+def _warm_up(engine: Engine) -> None:
+    """Compile (or load from cache) the numba loops on a tiny problem, outside the timing."""
+    op = engine.operator
+    one = np.zeros(op.size)
+    loops.apply_laplacian(op.indptr, op.indices, op.weights, op.diagonal, one, one.copy())
+    if engine.system.has_moisture:
+        loops.euler_coupled(op.indptr, op.indices, op.weights, op.diagonal, 0.0, 0.0, 0.0,
+                            one, 0.0, 0, one.copy(), one.copy(), one.copy(), one.copy())
+    else:
+        loops.euler_heat(op.indptr, op.indices, op.weights, op.diagonal, 0.0, one, 0.0, 0, one.copy(), one.copy())
+
+
+class _Guard:
+    """Stops a run that goes wrong (NaN, Inf, or growth beyond what the source supplies)."""
+
+    def __init__(self, engine: Engine, integrator: Integrator, progress):
+        self.system = engine.system
+        self.integrator = integrator
+        self.progress = progress
+        self.last_t = 0.0
+
+    def __call__(self, t, dt, state: State):
+        theta_bound, w_bound = self.system.bounds(t)
+        bad = None
+        if not np.all(np.isfinite(state.theta)) or (state.w is not None and not np.all(np.isfinite(state.w))):
+            bad = "a non-finite value (NaN or Inf)"
+        elif np.max(np.abs(state.theta)) > theta_bound:
+            bad = f"temperature rise {np.max(np.abs(state.theta)):.6g} K above the {theta_bound:.6g} K the source can supply"
+        elif state.w is not None and np.max(np.abs(state.w)) > w_bound:
+            bad = f"moisture change {np.max(np.abs(state.w)):.6g} above its bound {w_bound:.6g}"
+        if bad:
+            limit = self.system.explicit_step_limit()
+            raise StabilityError(
+                f"the run went wrong at t = {t:.6g} s with step {dt:.6g} s ({self.integrator.name}): "
+                f"{bad}; the explicit stability limit is {limit:.6g} s"
+            )
+        if self.progress is not None:
+            self.progress.update(t - self.last_t)
+        self.last_t = t
+
+
+def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | None = None) -> xr.Dataset:
+    """Run ``scenario`` and return its results as a labelled Dataset (see README: outputs)."""
+    engine = engine or Engine.build(scenario)
+    integrator = engine.integrator()  # refuses an unstable step before any work
+    parts, n = engine.particles, engine.particles.n_inner
+    _warm_up(engine)
+    state = State(np.zeros(n), np.zeros(n) if scenario.has_moisture else None)
+    outputs = scenario.time.outputs
+    theta_out = np.empty((len(outputs), n))
+    w_out = np.empty((len(outputs), n)) if scenario.has_moisture else None
+
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=outputs[-1], unit="s(sim)", delay=3.0, leave=False, dynamic_ncols=True)
+    guard = _Guard(engine, integrator, bar)
+    solve = 0.0
+    t = 0.0
+    try:
+        for k, t_out in enumerate(outputs):
+            start = _time.perf_counter()
+            integrator.advance(state, t, t_out, guard)
+            solve += _time.perf_counter() - start
+            guard(t_out, integrator.step, state)
+            theta_out[k] = state.theta
+            if w_out is not None:
+                w_out[k] = state.w
+            t = t_out
+    finally:
+        if bar is not None:
+            bar.close()
+    return _dataset(engine, integrator, theta_out, w_out, solve)
+
+
+def _dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) -> xr.Dataset:
+    sc, parts = engine.scenario, engine.particles
+    n = parts.n_inner
+    pos = parts.position[:n]
+    times = np.asarray(sc.time.outputs, dtype=float)
+    coords = {
+        "time": ("time", times, attrs("time")),
+        "x": ("particle", pos[:, 0], attrs("x")),
+        "r": ("particle", parts.radius[:n], attrs("r")),
+    }
+    if parts.dim == 2:
+        coords["y"] = ("particle", pos[:, 1], attrs("y"))
+    volume_attrs = attrs("volume" if parts.dim == 2 else "volume_line")
+    data = {
+        "temperature": (dims("temperature"), sc.initial.temperature + theta, attrs("temperature")),
+        "volume": (dims("volume"), parts.volume[:n], volume_attrs),
+        "source_fraction": (dims("source_fraction"), parts.source_fraction, attrs("source_fraction")),
+    }
+    if w is not None:
+        moisture = sc.initial.moisture + w
+        data["moisture"] = (dims("moisture"), moisture, attrs("moisture"))
+        outside = (moisture < 0.0) | (moisture > 1.0)
+        data["moisture_inadmissible"] = (dims("moisture_inadmissible"), outside.astype(np.int8),
+                                         attrs("moisture_inadmissible"))
+        if outside.any():
+            k = int(np.argmax(outside.any(axis=1)))
+            warnings.warn(
+                f"volumetric water content leaves [0, 1] at t = {times[k]:.6g} s on "
+                f"{int(outside[k].sum())} particles (range {moisture[k].min():.4g} to {moisture[k].max():.4g}); "
+                "recorded in 'moisture_inadmissible'",
+                InadmissibleMoistureWarning, stacklevel=3)
+
+    # Errors against the exact solution, per output time, over the scene's error region.
+    region = scenes.error_region(sc, parts)
+    vol = parts.volume[:n][region]
+    errors = {key: np.empty(len(times)) for key in ("theta_l2", "theta_max", "w_l2", "w_max")}
+    for k, t in enumerate(times):
+        th_ex, w_ex = scenes.exact_fields(sc, parts, t)
+        errors["theta_l2"][k], errors["theta_max"][k] = scenes.relative_errors(theta[k][region], th_ex[region], vol)
+        if w is not None:
+            errors["w_l2"][k], errors["w_max"][k] = scenes.relative_errors(w[k][region], w_ex[region], vol)
+    where = ("|x| <= %g m" % (scenes.ROD_ERROR_HALF_WIDTHS * sc.source.half_width) if sc.dimension == 1
+             else "r <= %g m" % (scenes.CYLINDER_ERROR_RADII * sc.source.radius))
+    err_names = [("temperature", "theta")] + ([("moisture", "w")] if w is not None else [])
+    for long, short in err_names:
+        for norm, label in (("l2", "relative L2 (volume-weighted)"), ("max", "relative max")):
+            data[f"{long}_error_{norm}"] = ("time", errors[f"{short}_{norm}"], {
+                "units": "1",
+                "long_name": f"{label} error of the {long} change against the exact solution, {where}",
+            })
+    ds = xr.Dataset(data_vars=data, coords=coords)
+    ds.attrs = {
+        "Conventions": "CF-1.8",
+        "title": f"soilsph {sc.scene} scene",
+        "source": f"soilsph {__version__}",
+        "software_version": __version__,
+        "scenario": sc.to_json(),
+        "integrator": integrator.name,
+        "time_step": float(integrator.step),
+        "explicit_step_limit": float(engine.system.explicit_step_limit()),
+        "spectral_radius": float(engine.system.spectral_radius()),
+        "steps": int(integrator.steps),
+        "operator_applications": int(integrator.operator_applications),
+        "particles": int(n),
+        "held_particles": int(parts.position.shape[0] - n),
+        "spacing_used": float(parts.spacing),
+        "neighbour_entries": int(engine.operator.nnz),
+        "setup_wall_time": float(engine.setup_wall_time),
+        "solve_wall_time": float(solve_wall_time),
+        "error_region": where,
+        "history": f"soilsph {__version__}: simulate({sc.scene})",
+    }
+    if sc.dimension == 2:
+        ds.attrs["exact_boundary_radius"] = float(scenes.boundary_radius(sc, parts))
+    return ds
