@@ -28,9 +28,9 @@ particles:
   smoothing_ratio: 1.0
 time:
   # One day to 300 days, roughly logarithmic: the paper shows early growth and the
-  # approach to steady state.  TR-BDF2 with a 2-hour step: second order and L-stable,
-  # it needs 3,600 steps where explicit Euler at its limit (~200 s) needs 130,000.
+  # approach to steady state.  The Krylov integrator is exact in time and computes
+  # every output from one Lanczos basis: 646 operator applications where explicit
+  # Euler at half its stability limit (430 s) takes 60,352 steps for the same error.
   end: 2.592e7
   outputs: [86400.0, 172800.0, 432000.0, 864000.0, 1.728e6, 2.592e6, 5.184e6, 8.64e6, 1.296e7, 1.728e7, 2.592e7]
-  step: 7200.0
-  integrator: trbdf2
+  integrator: krylov

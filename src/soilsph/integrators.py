@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import LinearOperator, expm_multiply, splu
+from scipy.sparse.linalg import splu
 
 from . import loops
 from .system import LinearSystem, StabilityError
@@ -59,6 +59,14 @@ class Integrator:
 
     def advance(self, state: State, t0: float, t1: float, chunk_done=None) -> None:
         raise NotImplementedError
+
+    def run(self, state: State, outputs, chunk_done=None):
+        """Yield (t, theta, w) at each output time, advancing ``state`` from rest at t = 0."""
+        t = 0.0
+        for t_out in outputs:
+            self.advance(state, t, t_out, chunk_done)
+            yield t_out, state.theta, state.w
+            t = t_out
 
 
 class ExplicitEuler(Integrator):
@@ -261,59 +269,128 @@ class RKL2(Integrator):
                 chunk_done(t0 + (k + 1) * dt, dt, state)
 
 
-class TimeExact(Integrator):
-    """u(t1) = exp((t1 - t0) A) u(t0) + the forced part, by scipy's expm_multiply.
+class Krylov(Integrator):
+    """Exact in time: every output from one Lanczos basis of the operator.
 
-    Exact in time (to round-off and the Taylor truncation scipy controls); its cost grows
-    with (t1 - t0) times the spectral radius, so it pays for short spans and as a reference.
+    From rest with a constant source, theta_k(t) = t phi1(t k L) b with phi1(z) =
+    (e^z - 1) / z, and the discrete moisture is D_T / (lambda - D_w) (theta_lambda -
+    theta_Dw) (the identity behind exact.py holds for the SPH operator too).  Lanczos on
+    the symmetric form S = M^(1/2) L M^(-1/2) gives one small tridiagonal T whose
+    eigenpairs evaluate phi1 for both diffusivities and all output times.  Two passes
+    (the first builds T and decides when it has converged, the second rebuilds the
+    basis and sums it) keep memory to a few vectors.  It needs about sqrt(rho t) times
+    a small factor operator applications, where explicit Euler needs rho t / 2.
     """
 
-    name = "expm"
+    name = "krylov"
+    tolerance = 1e-10  # relative size of the next basis coefficient at which to stop
+    most = 20000
 
     def default_step(self):
-        return np.inf  # no step: one exponential per output interval
+        return np.inf  # no time step: exact in time
 
-    def __init__(self, system, step):
-        super().__init__(system, step)
-        a = system.matrix()
-        b = system.forcing()
-        n = a.shape[0]
-        # Augmented matrix [[A, b], [0, 0]] turns the forcing into part of the exponential.
-        self._aug = sp.bmat([[a, sp.csr_matrix(b[:, None])], [sp.csr_matrix((1, n)), None]], format="csr")
+    def _lanczos(self, start):
+        """Lanczos on S from ``start``: yields (k, v_k, alpha_k, beta_k) one step at a time."""
+        op = self.system.operator
+        s_half = np.sqrt(op.volume)
+        v_prev = np.zeros_like(start)
+        v = start.copy()
+        u = np.empty_like(start)
+        beta = 0.0
+        k = 0
+        while True:
+            alpha, beta_next = loops.lanczos_step(op.indptr, op.indices, op.weights, op.diagonal, s_half,
+                                                  v, v_prev, beta, u)
+            self.operator_applications += 1
+            beta = beta_next
+            yield k, v, alpha, beta
+            if beta == 0.0:
+                return
+            # rotate the three vectors without allocating: v_prev <- v, v <- u / beta
+            v_prev, v, u = v, u, v_prev
+            v /= beta
+            k += 1
 
-    def advance(self, state, t0, t1, chunk_done=None):
-        span = t1 - t0
-        aug = self._aug
-        counter = self
+    def _coefficients(self, alphas, betas, times, diffusivities):
+        """Basis coefficients of t phi1(t k T) e1 for each (time, diffusivity)."""
+        from scipy.linalg import eigh_tridiagonal
 
-        class _Counted(LinearOperator):  # counts every product scipy asks for, both ways
-            def __init__(self):
-                super().__init__(dtype=float, shape=aug.shape)
+        mu, q = eigh_tridiagonal(alphas, betas[: len(alphas) - 1])
+        out = {}
+        for k in diffusivities:
+            for t in times:
+                z = t * k * mu
+                # t phi1(z), accurate for small |z| too
+                f = np.where(np.abs(z) > 1e-8, np.expm1(z) / np.where(z == 0, 1, z) * t, t * (1 + z / 2))
+                out[(k, t)] = q @ (f * q[0])
+        return out
 
-            def _matvec(self, x):
-                counter.operator_applications += 1
-                return span * (aug @ x)
+    def _moisture_coefficients(self, alphas, betas, times):
+        """Coefficients of D_T / (lambda - D_w) (theta_lambda - theta_Dw), or its limit."""
+        sy = self.system
+        lam, dw, dtc = sy.thermal_diffusivity, sy.moisture_diffusivity, sy.thermal_moisture_diffusivity
+        if abs(lam - dw) > 1e-6 * lam:
+            c = self._coefficients(alphas, betas, times, (lam, dw))
+            return {t: dtc / (lam - dw) * (c[(lam, t)] - c[(dw, t)]) for t in times}
+        eps = 1e-4 * lam  # d/dk by a central difference, O(eps^2) = 1e-8 relative
+        c = self._coefficients(alphas, betas, times, (lam + eps, lam - eps))
+        return {t: dtc * (c[(lam + eps, t)] - c[(lam - eps, t)]) / (2 * eps) for t in times}
 
-            def _rmatvec(self, x):
-                counter.operator_applications += 1
-                return span * (aug.T @ x)
+    def run(self, state, outputs, chunk_done=None):
+        sy = self.system
+        s_half = np.sqrt(sy.operator.volume)
+        b = s_half * sy.source
+        beta0 = float(np.sqrt(b @ b))
+        n_out = len(outputs)
+        theta_out = np.zeros((n_out, b.size))
+        w_out = np.zeros((n_out, b.size)) if sy.has_moisture else None
+        if beta0 == 0.0:  # no source: nothing changes
+            yield from ((t, theta_out[k], None if w_out is None else w_out[k]) for k, t in enumerate(outputs))
+            return
+        start = b / beta0
+        diffs = [sy.thermal_diffusivity] + ([sy.moisture_diffusivity] if sy.has_moisture else [])
 
-            def _matmat(self, x):
-                counter.operator_applications += x.shape[1]
-                return span * (aug @ x)
+        def coefficients(alphas, betas):
+            c = self._coefficients(alphas, betas, outputs, diffs)
+            thermal = [c[(sy.thermal_diffusivity, t)] for t in outputs]
+            if not sy.has_moisture:
+                return thermal, None
+            mc = self._moisture_coefficients(alphas, betas, outputs)
+            return thermal, [mc[t] for t in outputs]
 
-            def _rmatmat(self, x):
-                counter.operator_applications += x.shape[1]
-                return span * (aug.T @ x)
+        # Pass 1: grow T until the trailing coefficients are negligible for every output.
+        alphas, betas = [], []
+        check = 32
+        for k, _, alpha, beta in self._lanczos(start):
+            alphas.append(alpha)
+            betas.append(beta)
+            if k + 1 < check and beta != 0.0:
+                continue
+            thermal, moist = coefficients(np.array(alphas), np.array(betas))
+            tail = max(np.abs(c[-4:]).max() / max(np.abs(c).max(), 1e-300) for c in thermal + (moist or []))
+            if tail < self.tolerance or beta == 0.0 or k + 1 >= self.most:
+                break
+            check = int(check * 1.25) + 1
+        n_basis = len(alphas)
+        if n_basis >= self.most and tail >= self.tolerance:
+            raise StabilityError(f"Krylov basis did not converge in {self.most} vectors (tail {tail:.2e})")
 
-        u = np.concatenate([state.vector(), [1.0]])
-        out = expm_multiply(_Counted(), u, traceA=span * aug.diagonal().sum())
-        state.assign(out[:-1])
-        self.steps += 1
-        if chunk_done is not None:
-            chunk_done(t1, span, state)
+        # Pass 2: rebuild the same basis and sum it, then return to the theta variables.
+        for k, v, _, _ in self._lanczos(start):
+            for j in range(n_out):
+                theta_out[j] += (beta0 * thermal[j][k]) * v
+                if moist is not None:
+                    w_out[j] += (beta0 * moist[j][k]) * v
+            if k + 1 == n_basis:
+                break
+        self.steps = n_basis
+        for k, t in enumerate(outputs):
+            theta_out[k] /= s_half
+            if w_out is not None:
+                w_out[k] /= s_half
+            yield t, theta_out[k], None if w_out is None else w_out[k]
 
 
 INTEGRATORS: dict[str, type[Integrator]] = {
-    cls.name: cls for cls in (ExplicitEuler, TRBDF2, RKL2, TimeExact)
+    cls.name: cls for cls in (ExplicitEuler, TRBDF2, RKL2, Krylov)
 }

@@ -23,6 +23,9 @@ def write(dataset: xr.Dataset, path: str | Path) -> Path:
     os.close(fd)
     try:
         dataset.to_netcdf(tmp, engine="netcdf4", encoding=encoding)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 is for the temporary name only
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

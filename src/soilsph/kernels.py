@@ -14,6 +14,11 @@ from typing import Callable
 
 import numpy as np
 
+#: Lattice neighbours sit exactly at the support radius (3h on a unit lattice), where
+#: round-off would keep some and drop others and break the lattice's symmetry; pairs
+#: this close to the edge are dropped consistently.
+_EDGE = 1.0 - 1e-9
+
 
 @dataclass(frozen=True)
 class Kernel:
@@ -25,13 +30,13 @@ class Kernel:
 
     def value(self, r: np.ndarray, h: float, dim: int) -> np.ndarray:
         q = np.asarray(r) / h
-        return np.where(q < self.support, self.normalisation[dim] * self.shape(q), 0.0) / h**dim
+        return np.where(q < self.support * _EDGE, self.normalisation[dim] * self.shape(q), 0.0) / h**dim
 
     def minus_gradient_over_r(self, r: np.ndarray, h: float, dim: int) -> np.ndarray:
         """-(1/r) dW/dr, in m^-(dim+2); zero beyond the support."""
         q = np.asarray(r) / h
         g = self.normalisation[dim] * self.gradient_over_q(q)
-        return np.where(q < self.support, g, 0.0) / h ** (dim + 2)
+        return np.where(q < self.support * _EDGE, g, 0.0) / h ** (dim + 2)
 
 
 # The paper's Gaussian, truncated at 3h and renormalised over the truncated support.
@@ -77,12 +82,12 @@ class _Wendland(Kernel):
 
     def value(self, r, h, dim):
         q = np.asarray(r) / h
-        return np.where(q < 2, self.normalisation[dim] * _WENDLAND_SHAPE[dim](q), 0.0) / h**dim
+        return np.where(q < 2 * _EDGE, self.normalisation[dim] * _WENDLAND_SHAPE[dim](q), 0.0) / h**dim
 
     def minus_gradient_over_r(self, r, h, dim):
         q = np.asarray(r) / h
         g = self.normalisation[dim] * _WENDLAND_GRAD[dim](q)
-        return np.where(q < 2, g, 0.0) / h ** (dim + 2)
+        return np.where(q < 2 * _EDGE, g, 0.0) / h ** (dim + 2)
 
 
 WENDLAND_C2 = _Wendland(

@@ -62,3 +62,42 @@ def axpby(a, x, b, y, out):
     """out = a x + b y."""
     for i in nb.prange(x.size):
         out[i] = a * x[i] + b * y[i]
+
+
+# Reductions are summed in fixed blocks, then the block sums in order, so a dot product
+# is the same to the last bit whatever the number of threads.
+_BLOCK = 4096
+
+
+@nb.njit(parallel=True, cache=True)
+def dot(x, y):
+    n = x.size
+    n_blocks = (n + _BLOCK - 1) // _BLOCK
+    partial = np.zeros(n_blocks)
+    for b in nb.prange(n_blocks):
+        acc = 0.0
+        for i in range(b * _BLOCK, min(n, (b + 1) * _BLOCK)):
+            acc += x[i] * y[i]
+        partial[b] = acc
+    total = 0.0
+    for b in range(n_blocks):
+        total += partial[b]
+    return total
+
+
+@nb.njit(parallel=True, cache=True)
+def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, beta, u):
+    """One Lanczos step on S = M^(1/2) L M^(-1/2): u = S v - beta v_prev - alpha v.
+
+    Returns (alpha, |u|).  M^(-1/2) is applied on the fly: no scaled copy of v.
+    """
+    for i in nb.prange(diagonal.size):
+        acc = diagonal[i] * v[i] / sqrt_volume[i]
+        for k in range(indptr[i], indptr[i + 1]):
+            col = indices[k]
+            acc += weights[k] * v[col] / sqrt_volume[col]
+        u[i] = sqrt_volume[i] * acc - beta * v_prev[i]
+    alpha = dot(v, u)
+    for i in nb.prange(u.size):
+        u[i] -= alpha * v[i]
+    return alpha, np.sqrt(dot(u, u))

@@ -17,7 +17,7 @@ PositiveFloat = Annotated[float, Field(gt=0.0)]
 NonNegativeFloat = Annotated[float, Field(ge=0.0)]
 
 KernelName = Literal["gaussian", "wendland_c2", "cubic_spline"]
-IntegratorName = Literal["euler", "trbdf2", "rkl2", "expm"]
+IntegratorName = Literal["euler", "trbdf2", "rkl2", "krylov"]
 OperatorName = Literal["brookshaw", "corrected"]
 
 #: A source narrower than this many spacings is not resolved by the particles.
@@ -179,13 +179,21 @@ _ADAPTER: TypeAdapter = TypeAdapter(Scenario)
 
 
 def _one_line(err: ValidationError) -> str:
-    first = err.errors()[0]
+    # A key that does not belong (a typo, or a moisture key on a heat-only scene) says
+    # more than the missing fields it usually comes with, so it is reported first, and a
+    # bad value before a missing one.
+    errors = sorted(err.errors(), key=lambda e: (e["type"] != "extra_forbidden", e["type"] == "missing"))
+    first = errors[0]
     loc = [str(p) for p in first["loc"]]
+    scene = None
     if loc and loc[0] in ("rod", "cylinder"):
-        loc = loc[1:]  # the discriminator tag is not a field the user wrote
+        scene = loc.pop(0)  # the discriminator tag is not a field the user wrote
     where = ".".join(loc) or "scenario"
-    msg = first["msg"].removeprefix("Value error, ")
-    more = len(err.errors()) - 1
+    if first["type"] == "extra_forbidden":
+        msg = f"unknown key{f' for a {scene} scene' if scene else ''} (extra inputs are not permitted)"
+    else:
+        msg = first["msg"].removeprefix("Value error, ")
+    more = len(errors) - 1
     return f"{where}: {msg}" + (f" (and {more} more problem{'s' * (more > 1)})" if more else "")
 
 

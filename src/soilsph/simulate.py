@@ -61,6 +61,8 @@ def _warm_up(engine: Engine) -> None:
     op = engine.operator
     one = np.zeros(op.size)
     loops.apply_laplacian(op.indptr, op.indices, op.weights, op.diagonal, one, one.copy())
+    loops.lanczos_step(op.indptr, op.indices, op.weights, op.diagonal, np.ones(op.size), one, one.copy(), 0.0,
+                       one.copy())
     if engine.system.has_moisture:
         loops.euler_coupled(op.indptr, op.indices, op.weights, op.diagonal, 0.0, 0.0, 0.0,
                             one, 0.0, 0, one.copy(), one.copy(), one.copy(), one.copy())
@@ -115,17 +117,15 @@ def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | 
         bar = tqdm(total=outputs[-1], unit="s(sim)", delay=3.0, leave=False, dynamic_ncols=True)
     guard = _Guard(engine, integrator, bar)
     solve = 0.0
-    t = 0.0
     try:
-        for k, t_out in enumerate(outputs):
-            start = _time.perf_counter()
-            integrator.advance(state, t, t_out, guard)
+        start = _time.perf_counter()
+        for k, (t_out, theta, w) in enumerate(integrator.run(state, outputs, guard)):
             solve += _time.perf_counter() - start
-            guard(t_out, integrator.step, state)
-            theta_out[k] = state.theta
+            guard(t_out, integrator.step, State(theta, w))
+            theta_out[k] = theta
             if w_out is not None:
-                w_out[k] = state.w
-            t = t_out
+                w_out[k] = w
+            start = _time.perf_counter()
     finally:
         if bar is not None:
             bar.close()

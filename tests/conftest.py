@@ -1,0 +1,49 @@
+"""Shared scenario builders: the repository's scene files, shrunk where a test needs speed."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+
+from soilsph import parse_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ROOT / "config" / "scenes"
+
+
+def scene_dict(name: str) -> dict:
+    return yaml.safe_load((SCENES / f"{name}.yaml").read_text())
+
+
+def cylinder(**changes) -> object:
+    """The repository's cylinder with nested overrides, e.g. particles={"arrangement": ...}."""
+    d = copy.deepcopy(scene_dict("cylinder"))
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(d.get(key), dict):
+            d[key].update(value)
+        else:
+            d[key] = value
+    return parse_scenario(d)
+
+
+def rod(**changes) -> object:
+    d = copy.deepcopy(scene_dict("rod"))
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(d.get(key), dict):
+            d[key].update(value)
+        else:
+            d[key] = value
+    return parse_scenario(d)
+
+
+FIVE_DAYS = 432000.0
+
+
+@pytest.fixture
+def short_cylinder():
+    """R/5 on a 2.5 m disk to one day: about 2,000 particles, well under a second."""
+    return cylinder(domain={"radius": 2.5}, particles={"spacing": 0.1},
+                    time={"end": 86400.0, "outputs": [43200.0, 86400.0], "integrator": "euler", "step": None})
