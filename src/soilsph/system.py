@@ -46,7 +46,11 @@ class LinearSystem:
             try:
                 if sym.shape[0] < 3:
                     raise ArpackNoConvergence("tiny", [], [])
-                val = eigsh(sym, k=1, which="LM", tol=1e-10, maxiter=5000, return_eigenvectors=False)
+                # A seeded start vector: ARPACK's own is random, and the limit must be
+                # the same number every time the same scenario is built.
+                start = np.random.default_rng(0).standard_normal(sym.shape[0])
+                val = eigsh(sym, k=1, which="LM", tol=1e-10, maxiter=5000, v0=start,
+                            return_eigenvectors=False)
                 self._rho_l = float(abs(val[0]))
             except ArpackNoConvergence:
                 self._rho_l = self.operator.gershgorin_bound()

@@ -1,0 +1,203 @@
+"""The catalogue of stiff and extreme cases, each with its expected outcome.
+
+The tests run every case and the pipeline writes the same rows as a stability report
+(method, step, outcome, error against the exact solution):
+
+    python -m soilsph.catalogue results/stability/report.md
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import exact, scenes
+from .scenario import Cylinder, ScenarioError, parse_scenario
+from .simulate import Engine, simulate
+from .system import StabilityError
+
+DAY = 86400.0
+
+
+def _base(**changes) -> dict:
+    """A small cylinder (R/10, 2.5 m disk, two days) with the paper's material."""
+    d = {
+        "scene": "cylinder",
+        "material": {"thermal_diffusivity": 1e-6, "moisture_diffusivity": 1.5e-6,
+                     "thermal_moisture_diffusivity": 1e-8},
+        "initial": {"temperature": 20.0, "moisture": 0.25},
+        "source": {"radius": 0.5, "strength": 2e-4},
+        "domain": {"radius": 2.5},
+        "particles": {"arrangement": "annular", "spacing": 0.05, "kernel": "gaussian", "smoothing_ratio": 1.0},
+        "time": {"end": 2 * DAY, "outputs": [DAY, 2 * DAY], "integrator": "euler"},
+    }
+    for key, value in changes.items():
+        d[key] = {**d[key], **value} if isinstance(value, dict) else value
+    return d
+
+
+@dataclass
+class Case:
+    """One catalogue row: a scenario, how it is run, and what must come out."""
+
+    number: int
+    title: str
+    scenario: dict
+    expect: str  # "runs" or "refused"
+    check: Callable | None = None  # (dataset, scenario) -> (ok, error, note)
+    step_factor: float | None = None  # step as a multiple of the explicit limit
+
+    def scenario_model(self) -> Cylinder:
+        d = dict(self.scenario)
+        if self.step_factor is not None:
+            limit = Engine.build(parse_scenario(d)).system.explicit_step_limit()
+            d["time"] = {**d["time"], "step": self.step_factor * limit}
+        return parse_scenario(d)
+
+
+def _error_vs_exact(bound_theta, bound_w):
+    def check(ds, sc):
+        e_t = float(ds.temperature_error_l2.max())
+        e_w = float(ds.moisture_error_l2.max()) if "moisture" in ds else 0.0
+        return e_t <= bound_theta and e_w <= bound_w, max(e_t, e_w), f"theta {e_t:.2e}, w {e_w:.2e}"
+    return check
+
+
+def _moisture_unchanged(ds, sc):
+    dev = float(np.abs(ds.moisture.values - sc.initial.moisture).max())
+    return dev == 0.0, dev, f"max |w| = {dev:.1e} (exactly zero required)"
+
+
+def _nothing_changes(ds, sc):
+    dev = max(float(np.abs(ds.temperature.values - sc.initial.temperature).max()),
+              float(np.abs(ds.moisture.values - sc.initial.moisture).max()))
+    return dev == 0.0, dev, f"max change {dev:.1e} (exactly zero required)"
+
+
+def _linear_in_strength(ds, sc):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # phi = 1e3 drives w far outside [0, 1], as expected
+        small = simulate(parse_scenario({**sc.model_dump(), "source": {**sc.source.model_dump(), "strength": 1.0}}))
+    ratio = sc.source.strength
+    dev_t = np.abs((ds.temperature.values - 20.0) / ratio - (small.temperature.values - 20.0)).max()
+    dev_w = np.abs((ds.moisture.values - 0.25) / ratio - (small.moisture.values - 0.25)).max()
+    scale = np.abs(small.temperature.values - 20.0).max()
+    rel = float(max(dev_t / scale, dev_w / np.abs(small.moisture.values - 0.25).max()))
+    return rel < 1e-12, rel, f"relative deviation from linear scaling {rel:.1e}"
+
+
+def _steady_state(ds, sc):
+    m, s = sc.material, sc.source
+    b = sc.domain.radius + 0.5 * float(ds.attrs["spacing_used"])
+    r = ds.r.values
+    theta = exact.steady_temperature_rise(r, m.thermal_diffusivity, s.radius, s.strength, b)
+    w = exact.steady_moisture_change(r, m.thermal_diffusivity, m.moisture_diffusivity,
+                                     m.thermal_moisture_diffusivity, s.radius, s.strength, b)
+    v = ds.volume.values
+    e_t, _ = scenes.relative_errors(ds.temperature.values[-1] - 20.0, theta, v)
+    e_w, _ = scenes.relative_errors(ds.moisture.values[-1] - 0.25, w, v)
+    return e_t < 1e-2 and e_w < 1e-2, max(e_t, e_w), f"against the steady state: theta {e_t:.2e}, w {e_w:.2e}"
+
+
+#: The foundation's tolerances at R/10 (spatial error about 5e-3 for theta, 1e-2 for w),
+#: so a case passes only if the scheme adds no error of its own worth the name.
+ACCURATE = _error_vs_exact(1e-2, 2e-2)
+
+
+def cases() -> list[Case]:
+    stiff_fast = {"moisture_diffusivity": 1e-3, "thermal_moisture_diffusivity": 1e-8}
+    stiff_slow = {"moisture_diffusivity": 1e-9, "thermal_moisture_diffusivity": 1e-8}
+    out = []
+    # With D_w = 1e3 lambda the explicit limit is 1.3 s; the stiff schemes step 2000 times
+    # over it.  With D_w = 1e-3 lambda, lambda sets the limit (1290 s); they step 20 times.
+    for ratio, mat, factor in (("1e3", stiff_fast, 2000.0), ("1e-3", stiff_slow, 20.0)):
+        for integ in ("trbdf2", "rkl2", "krylov"):
+            step = None if integ == "krylov" else factor
+            label = "exact in time" if step is None else f"step {factor:g} x explicit limit"
+            out.append(Case(1, f"D_w/lambda = {ratio}, {integ}, {label}",
+                            _base(material=mat, time={"integrator": integ}), "runs", ACCURATE, step))
+        out.append(Case(1, f"D_w/lambda = {ratio}, euler, step {factor:g} x explicit limit",
+                        _base(material=mat), "refused", None, factor))
+    out.append(Case(2, "lambda = D_w exactly (krylov)", _base(material={"moisture_diffusivity": 1e-6},
+                                                           time={"integrator": "krylov"}), "runs", ACCURATE))
+    for integ in ("euler", "trbdf2", "rkl2", "krylov"):
+        out.append(Case(3, f"D_T = 0 ({integ})", _base(material={"thermal_moisture_diffusivity": 0.0},
+                                                         time={"integrator": integ}), "runs", _moisture_unchanged))
+        out.append(Case(3, f"phi = 0 ({integ})", _base(source={"strength": 0.0}, time={"integrator": integ}),
+                        "runs", _nothing_changes))
+    out.append(Case(4, "phi = 1e3 K/s: linear in phi", _base(source={"strength": 1e3}), "runs", _linear_in_strength))
+    out.append(Case(5, "to steady state in the held disk (krylov, 3000 days)",
+                    _base(time={"end": 3000 * DAY, "outputs": [300 * DAY, 3000 * DAY], "integrator": "krylov"}),
+                    "runs", _steady_state))
+    out.append(Case(6, "euler, step exactly at the explicit limit", _base(), "runs", ACCURATE, 1.0))
+    out.append(Case(6, "euler, step 1 % above the explicit limit", _base(), "refused", None, 1.01))
+    for integ in ("trbdf2", "rkl2"):
+        out.append(Case(6, f"{integ}, step 1 % above the explicit limit", _base(time={"integrator": integ}),
+                        "runs", ACCURATE, 1.01))
+    out.append(Case(7, "source narrower than two spacings", _base(particles={"spacing": 0.6}, domain={"radius": 5.0}),
+                    "refused"))
+    return out
+
+
+@dataclass
+class Outcome:
+    case: Case
+    outcome: str  # "runs" or "refused"
+    passed: bool
+    step: float | None
+    error: float | None
+    note: str
+    wall: float
+
+
+def run_case(case: Case) -> Outcome:
+    start = time.perf_counter()
+    step = None
+    try:
+        sc = case.scenario_model()
+        step = sc.time.step
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ds = simulate(sc)
+    except (ScenarioError, StabilityError) as err:
+        wall = time.perf_counter() - start
+        return Outcome(case, "refused", case.expect == "refused", step, None, str(err).split(": ", 1)[-1], wall)
+    ok, error, note = case.check(ds, sc) if case.check else (True, None, "")
+    wall = time.perf_counter() - start
+    return Outcome(case, "runs", case.expect == "runs" and ok, float(ds.attrs["time_step"]), error, note, wall)
+
+
+def report(outcomes: list[Outcome]) -> str:
+    lines = ["# Stability catalogue", "",
+             "Each row is one case of `soilsph.catalogue`; `expected` is what must happen.", "",
+             "| # | case | step (s) | expected | outcome | error vs exact | pass | note |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for o in outcomes:
+        step = "auto" if o.step is None else ("none" if not np.isfinite(o.step) else f"{o.step:.4g}")
+        err = "" if o.error is None else f"{o.error:.2e}"
+        note = o.note.replace("|", "/")
+        lines.append(f"| {o.case.number} | {o.case.title} | {step} | {o.case.expect} | {o.outcome} | {err} | "
+                     f"{'yes' if o.passed else 'NO'} | {note} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    outcomes = [run_case(c) for c in cases()]
+    text = report(outcomes)
+    if argv:
+        Path(argv[0]).parent.mkdir(parents=True, exist_ok=True)
+        Path(argv[0]).write_text(text)
+    else:
+        print(text)
+    return 0 if all(o.passed for o in outcomes) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

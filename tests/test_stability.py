@@ -1,0 +1,66 @@
+"""Issue 5's catalogue of hard cases, each with its expected outcome, and the run guards."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from soilsph import StabilityError, catalogue, simulate, write
+from soilsph.integrators import ExplicitEuler
+from soilsph.scenario import parse_scenario
+from soilsph.simulate import Engine, InadmissibleMoistureWarning
+
+CASES = catalogue.cases()
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{c.number}-{c.title}" for c in CASES])
+def test_catalogue_case(case):
+    outcome = catalogue.run_case(case)
+    assert outcome.outcome == case.expect, outcome.note
+    assert outcome.passed, outcome.note
+
+
+def test_refusal_names_the_limit():
+    case = next(c for c in CASES if c.title == "euler, step 1 % above the explicit limit")
+    sc = case.scenario_model()
+    limit = Engine.build(sc).system.explicit_step_limit()
+    with pytest.raises(StabilityError, match=rf"stability limit {limit!r} s"):
+        simulate(sc)
+
+
+def test_explicit_limit_is_reported_in_the_result():
+    ds = simulate(parse_scenario(catalogue._base()))
+    assert ds.attrs["time_step"] == pytest.approx(0.5 * ds.attrs["explicit_step_limit"], rel=1e-12) or \
+        ds.attrs["time_step"] <= 0.5 * ds.attrs["explicit_step_limit"]
+    assert ds.attrs["spectral_radius"] * ds.attrs["explicit_step_limit"] == pytest.approx(2.0)
+
+
+def test_a_run_that_blows_up_stops_with_time_step_and_limit(monkeypatch, tmp_path):
+    """Bypass the up-front refusal: the guard must still stop the run, and nothing is written."""
+    monkeypatch.setattr(ExplicitEuler, "check", lambda self: None)
+    sc = parse_scenario(catalogue._base())
+    limit = Engine.build(sc).system.explicit_step_limit()
+    sc = parse_scenario(catalogue._base(time={"step": 1.5 * limit}))
+    out = tmp_path / "blown.nc"
+    with pytest.raises(StabilityError) as info:
+        write(simulate(sc), out)
+    msg = str(info.value)
+    assert "went wrong at t =" in msg and "with step" in msg and "stability limit" in msg
+    assert not out.exists()
+
+
+def test_inadmissible_moisture_warns_once_and_is_recorded():
+    sc = parse_scenario(catalogue._base(material={"thermal_moisture_diffusivity": 1e-7}))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ds = simulate(sc)
+    ours = [w for w in caught if issubclass(w.category, InadmissibleMoistureWarning)]
+    assert len(ours) == 1
+    flag = ds.moisture_inadmissible.values.astype(bool)
+    assert flag.any()
+    np.testing.assert_array_equal(flag, (ds.moisture.values < 0) | (ds.moisture.values > 1))
+
+
+def test_admissible_run_records_nothing():
+    ds = simulate(parse_scenario(catalogue._base()))
+    assert not ds.moisture_inadmissible.values.any()
