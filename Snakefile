@@ -1,14 +1,60 @@
-# soilsph workflow: scenario files in, NetCDF results and figures out (all under results/).
-# The rules only name inputs and outputs; the science is in the soilsph package.
+# soilsph: the paper's figures and the accuracy atlas from scenario files.
+# Every rule is one soilsph command; the science lives in the package.  Generated files
+# go under results/ only.  See the README for the cluster profile (config/slurm).
+
+import pandas as pd
+from snakemake.utils import Paramspace
+
+from soilsph import atlas
+from soilsph.pipeline import validate_config
+
 
 configfile: "config/config.yaml"
 
-SCENES = config["scenes"]
+
+CFG = validate_config(config)
+SWEEPS = {name: sweep.model_dump() for name, sweep in CFG.sweeps.items()}
+SPACES = {
+    name: Paramspace(pd.DataFrame(atlas.points(sweep)), filename_params="*", filename_sep="/")
+    for name, sweep in SWEEPS.items()
+}
+ARRANGEMENT_FIGURE = {"rectangular": "02", "staggered": "03", "annular": "04"}
+CYLINDER_FIGURES = ["fig07_temperature_profiles", "fig08_moisture_profiles",
+                    "fig09_temperature_histories", "fig10_moisture_histories"]
+
+
+def both(stem):
+    return [f"results/figures/{stem}.png", f"results/figures/{stem}.pdf"]
+
+
+def sweep_points(sweep):
+    return expand("results/sweeps/{sweep}/{point}/result.nc", sweep=sweep,
+                  point=SPACES[sweep].instance_patterns)
+
+
+def profile_points(wildcards):
+    """The cylinder sweep's runs at the paper's resolution (R/10), one per arrangement and rule."""
+    points = [p for p in atlas.points(SWEEPS["cylinder"])
+              if p.get("spacing_ratio") == 10 and p.get("operator", "brookshaw") == "brookshaw"]
+    return [f"results/sweeps/cylinder/{atlas.point_name(p)}/result.nc" for p in points]
+
+
+wildcard_constraints:
+    scene="[^/]+",
+    sweep="[^/]+",
+    arrangement="rectangular|staggered|annular",
 
 
 rule all:
     input:
-        expand("results/runs/{scene}.nc", scene=SCENES),
+        expand("results/runs/{scene}.nc", scene=CFG.scenes),
+        [both(f"fig{n}_{a}") for a, n in ARRANGEMENT_FIGURE.items()],
+        both("fig05_rod"),
+        [both(stem) for stem in CYLINDER_FIGURES],
+        expand("results/accuracy/{sweep}.{ext}", sweep=SWEEPS, ext=["nc", "csv", "md"]),
+        [both(f"atlas_{s}_{kind}") for s in SWEEPS for kind in ("work_precision", "convergence")],
+        both("atlas_cylinder_error_profiles") if "cylinder" in SWEEPS else [],
+        "results/stability/report.md" if CFG.stability_report else [],
 
 
 rule run_scene:
@@ -22,3 +68,134 @@ rule run_scene:
         "results/benchmarks/run_{scene}.tsv"
     shell:
         "soilsph run {input} -o {output} 2> {log}"
+
+
+rule arrangement:
+    input:
+        f"config/scenes/{CFG.arrangement_figures.base}.yaml",
+    output:
+        "results/arrangements/{arrangement}.nc",
+    params:
+        spacing=CFG.arrangement_figures.spacing,
+        radius=CFG.arrangement_figures.domain_radius,
+    log:
+        "results/logs/arrangement_{arrangement}.log",
+    shell:
+        "soilsph particles {input} --set particles.arrangement={wildcards.arrangement} "
+        "--set particles.spacing={params.spacing} --set domain.radius={params.radius} -o {output} 2> {log}"
+
+
+rule figure_arrangement:
+    input:
+        "results/arrangements/{arrangement}.nc",
+    output:
+        png=report("results/figures/fig{number}_{arrangement}.png", caption="config/report/arrangement.rst",
+                   category="Paper figures"),
+        pdf="results/figures/fig{number}_{arrangement}.pdf",
+    log:
+        "results/logs/fig{number}_{arrangement}.log",
+    shell:
+        "soilsph figure fig{wildcards.number} {input} -o {output.png} 2> {log}"
+
+
+rule figure_rod:
+    input:
+        f"results/runs/{CFG.rod_scene}.nc",
+    output:
+        png=report("results/figures/fig05_rod.png", caption="config/report/rod.rst", category="Paper figures"),
+        pdf="results/figures/fig05_rod.pdf",
+    log:
+        "results/logs/fig05_rod.log",
+    shell:
+        "soilsph figure fig05 {input} -o {output.png} 2> {log}"
+
+
+rule figure_cylinder:
+    input:
+        f"results/runs/{CFG.cylinder_scene}.nc",
+    output:
+        png=report("results/figures/fig{number}_{what}.png", caption="config/report/cylinder.rst",
+                   category="Paper figures"),
+        pdf="results/figures/fig{number}_{what}.pdf",
+    wildcard_constraints:
+        number="07|08|09|10",
+    log:
+        "results/logs/fig{number}_{what}.log",
+    shell:
+        "soilsph figure fig{wildcards.number} {input} -o {output.png} 2> {log}"
+
+
+rule sweep_point:
+    input:
+        lambda w: f"config/scenes/{SWEEPS[w.sweep]['base']}.yaml",
+    output:
+        "results/sweeps/{sweep}/{point}/result.nc",
+    params:
+        fixed=lambda w: SWEEPS[w.sweep].get("fixed", {}),
+        atlas=CFG.atlas,
+    threads: 1  # one thread per job, so wall times compare
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    log:
+        "results/logs/sweeps/{sweep}/{point}.log",
+    benchmark:
+        "results/benchmarks/sweeps/{sweep}/{point}.tsv"
+    shell:
+        "NUMBA_NUM_THREADS={threads} soilsph sweep-run config/config.yaml --atlas {params.atlas} "
+        "{wildcards.sweep} '{wildcards.point}' -o {output} 2> {log}"
+
+
+rule gather_sweep:
+    input:
+        lambda w: sweep_points(w.sweep),
+    output:
+        nc="results/accuracy/{sweep}.nc",
+        csv="results/accuracy/{sweep}.csv",
+        md="results/accuracy/{sweep}.md",
+    params:
+        atlas=CFG.atlas,
+    log:
+        "results/logs/gather_{sweep}.log",
+    shell:
+        "soilsph sweep-gather config/config.yaml --atlas {params.atlas} {wildcards.sweep} {input} "
+        "--nc {output.nc} --csv {output.csv} --md {output.md} 2> {log}"
+
+
+rule figure_atlas:
+    input:
+        "results/accuracy/{sweep}.nc",
+    output:
+        png=report("results/figures/atlas_{sweep}_{kind}.png", caption="config/report/atlas.rst",
+                   category="Accuracy atlas"),
+        pdf="results/figures/atlas_{sweep}_{kind}.pdf",
+    wildcard_constraints:
+        kind="work_precision|convergence",
+    log:
+        "results/logs/atlas_{sweep}_{kind}.log",
+    shell:
+        "soilsph figure {wildcards.kind} {input} -o {output.png} 2> {log}"
+
+
+rule figure_error_profiles:
+    input:
+        profile_points,
+    output:
+        png=report("results/figures/atlas_cylinder_error_profiles.png", caption="config/report/atlas.rst",
+                   category="Accuracy atlas"),
+        pdf="results/figures/atlas_cylinder_error_profiles.pdf",
+    log:
+        "results/logs/atlas_cylinder_error_profiles.log",
+    shell:
+        "soilsph figure error_profiles {input} -o {output.png} 2> {log}"
+
+
+rule stability_report:
+    output:
+        report("results/stability/report.md", caption="config/report/stability.rst", category="Stability"),
+    log:
+        "results/logs/stability_report.log",
+    benchmark:
+        "results/benchmarks/stability_report.tsv"
+    shell:
+        "python -m soilsph.catalogue {output} 2> {log}"

@@ -1,2 +1,62 @@
-# The pipeline's settings: which scene files (config/scenes/<name>.yaml) to run.
-scenes: [rod, cylinder]
+# The pipeline's settings, validated by soilsph.pipeline.PipelineConfig (a typo fails).
+# Scene files live in config/scenes/<name>.yaml.
+
+scenes: [rod, cylinder]          # run as they are into results/runs/<name>.nc
+rod_scene: rod                   # figure 5
+cylinder_scene: cylinder         # figures 7-10
+
+arrangement_figures:             # figures 2-4: the cylinder scene's particles, coarse
+  base: cylinder
+  spacing: 0.1                   # m (R/5), so every particle is visible
+  domain_radius: 1.0             # m
+
+stability_report: true           # results/stability/report.md from soilsph.catalogue
+
+# Which sweep set runs: `snakemake --cores 2 --config atlas=full` for the large one.
+atlas: small
+
+# Sweeps: one run per point of the product of the 'vary' lists (Snakemake Paramspace).
+# spacing_ratio is R / spacing for the cylinder (a / spacing for the rod).
+sweep_sets:
+  small:
+    cylinder:
+      base: cylinder
+      fixed:                      # 5 days, r <= 2 m: the far field does not matter at 3 m
+        domain.radius: 3.0
+        time.end: 432000.0
+        time.outputs: [86400.0, 432000.0]
+        time.integrator: krylov
+      vary:
+        spacing_ratio: [5, 10, 20]
+        arrangement: [rectangular, staggered, annular]
+        rule: [volume_fraction, centre]
+        operator: [brookshaw, corrected]
+    rod:
+      base: rod
+      vary:
+        spacing_ratio: [25, 50, 100, 200]
+        rule: [volume_fraction, centre]
+        operator: [brookshaw, corrected]
+  full:
+    cylinder:
+      base: cylinder
+      fixed:
+        domain.radius: 3.0
+        time.end: 432000.0
+        time.outputs: [86400.0, 432000.0]
+        time.integrator: krylov
+      vary:
+        spacing_ratio: [5, 10, 20, 40]
+        arrangement: [rectangular, staggered, annular]
+        rule: [volume_fraction, centre]
+        operator: [brookshaw, corrected]
+        kernel: [gaussian, wendland_c2, cubic_spline]
+        smoothing: [1.0, 1.3]
+    rod:
+      base: rod
+      vary:
+        spacing_ratio: [25, 50, 100, 200, 400]
+        rule: [volume_fraction, centre]
+        operator: [brookshaw, corrected]
+        kernel: [gaussian, wendland_c2, cubic_spline]
+        smoothing: [1.0, 1.3]

@@ -29,8 +29,9 @@ particles:
 time:
   # One day to 300 days, roughly logarithmic: the paper shows early growth and the
   # approach to steady state.  The Krylov integrator is exact in time and computes
-  # every output from one Lanczos basis: 646 operator applications where explicit
+  # every output from one Lanczos basis: about 650 operator applications where explicit
   # Euler at half its stability limit (430 s) takes 60,352 steps for the same error.
   end: 2.592e7
-  outputs: [86400.0, 172800.0, 432000.0, 864000.0, 1.728e6, 2.592e6, 5.184e6, 8.64e6, 1.296e7, 1.728e7, 2.592e7]
+  # days: 0.25, 0.5, 1, 2, 3, 5, 7, 10, 15, 20, 30, 45, 60, 80, 100, 125, 150, 200, 250, 300
+  outputs: [21600, 43200, 86400, 172800, 259200, 432000, 604800, 864000, 1.296e+06, 1.728e+06, 2.592e+06, 3.888e+06, 5.184e+06, 6.912e+06, 8.64e+06, 1.08e+07, 1.296e+07, 1.728e+07, 2.16e+07, 2.592e+07]
   integrator: krylov

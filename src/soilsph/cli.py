@@ -23,7 +23,7 @@ def _run(args) -> int:
     from .io import write
     from .simulate import simulate
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, args.set)
     out = Path(args.output) if args.output else Path("results/runs") / (Path(args.scenario).stem + ".nc")
     with warnings.catch_warnings():
         warnings.simplefilter("always")
@@ -37,8 +37,43 @@ def _run(args) -> int:
     return 0
 
 
+def _particles(args) -> int:
+    from .io import write
+    from .simulate import particle_dataset
+
+    write(particle_dataset(load_scenario(args.scenario, args.set)), args.output)
+    return 0
+
+
+def _figure(args) -> int:
+    from .figures import FIGURES
+
+    FIGURES[args.name](*args.inputs, output=args.output)
+    return 0
+
+
+def _sweep_run(args) -> int:
+    from .atlas import parse_point, run_point
+    from .pipeline import load_config
+
+    cfg = load_config(args.config, args.atlas)
+    sweep = cfg.sweeps[args.sweep].model_dump()
+    scene = Path(args.config).parent / "scenes" / f"{sweep['base']}.yaml"
+    run_point(scene, sweep, parse_point(sweep, args.point), args.output)
+    return 0
+
+
+def _sweep_gather(args) -> int:
+    from .atlas import write_gathered
+    from .pipeline import load_config
+
+    sweep = load_config(args.config, args.atlas).sweeps[args.sweep].model_dump()
+    write_gathered(args.inputs, {**sweep, "name": args.sweep}, args.nc, args.csv, args.md)
+    return 0
+
+
 def _validate(args) -> int:
-    sc = load_scenario(args.scenario)
+    sc = load_scenario(args.scenario, args.set)
     print(f"{args.scenario}: valid {sc.scene} scenario")
     return 0
 
@@ -59,6 +94,34 @@ def parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", help="check a scenario file without running it")
     val.add_argument("scenario")
     val.set_defaults(func=_validate)
+    part = sub.add_parser("particles", help="write a scenario's particle arrangement (no run) as NetCDF")
+    part.add_argument("scenario")
+    part.add_argument("-o", "--output", required=True)
+    part.set_defaults(func=_particles)
+    for p_ in (run, val, part):
+        p_.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                        help="override one scenario value (repeatable), e.g. --set particles.spacing=0.025")
+    srun = sub.add_parser("sweep-run", help="run one point of a sweep named in the pipeline config")
+    srun.add_argument("config", help="the pipeline config, e.g. config/config.yaml")
+    srun.add_argument("sweep", help="sweep name")
+    srun.add_argument("point", help="the point, name~value/name~value (Snakemake's Paramspace pattern)")
+    srun.add_argument("-o", "--output", required=True)
+    srun.set_defaults(func=_sweep_run)
+    srun.add_argument("--atlas", help="which sweep set of the config (default: the config's 'atlas')")
+    sgat = sub.add_parser("sweep-gather", help="gather a sweep's runs into one dataset and a table")
+    sgat.add_argument("config")
+    sgat.add_argument("sweep")
+    sgat.add_argument("inputs", nargs="+")
+    sgat.add_argument("--nc", required=True)
+    sgat.add_argument("--csv", required=True)
+    sgat.add_argument("--md", required=True)
+    sgat.set_defaults(func=_sweep_gather)
+    sgat.add_argument("--atlas", help="which sweep set of the config (default: the config's 'atlas')")
+    fig = sub.add_parser("figure", help="draw one figure from NetCDF results")
+    fig.add_argument("name", help="figure name, e.g. fig05")
+    fig.add_argument("inputs", nargs="+", help="NetCDF files the figure reads")
+    fig.add_argument("-o", "--output", required=True, help="PNG path (a PDF is written beside it)")
+    fig.set_defaults(func=_figure)
     sch = sub.add_parser("schema", help="print the JSON Schema of scenario files")
     sch.set_defaults(func=_schema)
     return p

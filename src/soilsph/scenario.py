@@ -205,8 +205,25 @@ def parse_scenario(data: object) -> Rod | Cylinder:
         raise ScenarioError(_one_line(err)) from None
 
 
-def load_scenario(path: str | Path) -> Rod | Cylinder:
-    """Read and validate one scenario YAML file."""
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """Apply ``section.key=value`` overrides (value parsed as YAML) to a scenario mapping."""
+    out = json.loads(json.dumps(data))
+    for item in overrides:
+        path, sep, raw = item.partition("=")
+        if not sep or not path:
+            raise ScenarioError(f"override {item!r}: expected section.key=value")
+        keys = path.split(".")
+        node = out
+        for key in keys[:-1]:
+            node = node.setdefault(key, {})
+            if not isinstance(node, dict):
+                raise ScenarioError(f"override {item!r}: {key} is not a section")
+        node[keys[-1]] = yaml.safe_load(raw)
+    return out
+
+
+def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Rod | Cylinder:
+    """Read and validate one scenario YAML file, with optional ``section.key=value`` overrides."""
     path = Path(path)
     try:
         text = path.read_text()
@@ -220,6 +237,8 @@ def load_scenario(path: str | Path) -> Rod | Cylinder:
         raise ScenarioError(f"{path}: not valid YAML{where}") from None
     if not isinstance(data, dict):
         raise ScenarioError(f"{path}: a scenario is a mapping with a 'scene' key")
+    if overrides:
+        data = apply_overrides(data, overrides)
     try:
         return parse_scenario(data)
     except ScenarioError as err:

@@ -132,23 +132,49 @@ def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | 
     return _dataset(engine, integrator, theta_out, w_out, solve)
 
 
+def _particle_coords(parts: Particles) -> dict:
+    n = parts.n_inner
+    pos = parts.position[:n]
+    coords = {"x": ("particle", pos[:, 0], attrs("x")), "r": ("particle", parts.radius[:n], attrs("r"))}
+    if parts.dim == 2:
+        coords["y"] = ("particle", pos[:, 1], attrs("y"))
+    return coords
+
+
+def _particle_vars(parts: Particles) -> dict:
+    n = parts.n_inner
+    return {
+        "volume": (dims("volume"), parts.volume[:n], attrs("volume" if parts.dim == 2 else "volume_line")),
+        "source_fraction": (dims("source_fraction"), parts.source_fraction, attrs("source_fraction")),
+    }
+
+
+def _provenance(sc: Rod | Cylinder) -> dict:
+    return {
+        "Conventions": "CF-1.8",
+        "source": f"soilsph {__version__}",
+        "software_version": __version__,
+        "scenario": sc.to_json(),
+    }
+
+
+def particle_dataset(scenario: Rod | Cylinder) -> xr.Dataset:
+    """The domain's particles alone (positions, volumes, source shares): no run."""
+    parts = scenes.build_particles(scenario)
+    ds = xr.Dataset(data_vars=_particle_vars(parts), coords=_particle_coords(parts))
+    ds.attrs = {**_provenance(scenario), "title": f"soilsph {scenario.particles.arrangement} arrangement",
+                "spacing_used": float(parts.spacing), "particles": int(parts.n_inner)}
+    return ds
+
+
 def _dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) -> xr.Dataset:
     sc, parts = engine.scenario, engine.particles
     n = parts.n_inner
-    pos = parts.position[:n]
     times = np.asarray(sc.time.outputs, dtype=float)
-    coords = {
-        "time": ("time", times, attrs("time")),
-        "x": ("particle", pos[:, 0], attrs("x")),
-        "r": ("particle", parts.radius[:n], attrs("r")),
-    }
-    if parts.dim == 2:
-        coords["y"] = ("particle", pos[:, 1], attrs("y"))
-    volume_attrs = attrs("volume" if parts.dim == 2 else "volume_line")
+    coords = {"time": ("time", times, attrs("time")), **_particle_coords(parts)}
     data = {
         "temperature": (dims("temperature"), sc.initial.temperature + theta, attrs("temperature")),
-        "volume": (dims("volume"), parts.volume[:n], volume_attrs),
-        "source_fraction": (dims("source_fraction"), parts.source_fraction, attrs("source_fraction")),
+        **_particle_vars(parts),
     }
     if w is not None:
         moisture = sc.initial.moisture + w
@@ -184,11 +210,8 @@ def _dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) 
             })
     ds = xr.Dataset(data_vars=data, coords=coords)
     ds.attrs = {
-        "Conventions": "CF-1.8",
+        **_provenance(sc),
         "title": f"soilsph {sc.scene} scene",
-        "source": f"soilsph {__version__}",
-        "software_version": __version__,
-        "scenario": sc.to_json(),
         "integrator": integrator.name,
         "time_step": float(integrator.step),
         "explicit_step_limit": float(engine.system.explicit_step_limit()),

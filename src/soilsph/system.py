@@ -13,9 +13,37 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+from scipy.linalg import eigvalsh_tridiagonal
 
+from . import loops
 from .operator import Operator
+
+
+def _lanczos_extreme(op: Operator, most: int = 3000, settle: float = 1e-12) -> float:
+    n = op.size
+    bound = op.gershgorin_bound()
+    if n < 2 or bound == 0.0:
+        return bound
+    sqrt_volume = np.sqrt(op.volume)
+    v = np.random.default_rng(0).standard_normal(n)
+    v /= np.sqrt(v @ v)
+    v_prev, u = np.zeros(n), np.empty(n)
+    alphas, betas = [], []
+    beta, previous = 0.0, 0.0
+    for k in range(min(most, n)):
+        alpha, beta = loops.lanczos_step(op.indptr, op.indices, op.weights, op.diagonal, sqrt_volume,
+                                         v, v_prev, beta, u)
+        alphas.append(alpha)
+        betas.append(beta)
+        if beta == 0.0 or (k + 1) % 10 == 0:
+            ritz = -float(eigvalsh_tridiagonal(np.array(alphas), np.array(betas[:-1]),
+                                               select="i", select_range=(0, 0))[0])
+            if beta == 0.0 or abs(ritz - previous) <= settle * ritz:
+                return min(ritz, bound)
+            previous = ritz
+        v_prev, v, u = v, u, v_prev
+        v /= beta
+    return min(previous, bound)
 
 
 class StabilityError(RuntimeError):
@@ -40,20 +68,15 @@ class LinearSystem:
         return max(self.thermal_diffusivity, self.moisture_diffusivity or 0.0)
 
     def laplacian_spectral_radius(self) -> float:
-        """Spectral radius of L, 1/m^2: Lanczos on the symmetric form, Gershgorin if it stalls."""
+        """Spectral radius of L, 1/m^2, by Lanczos on its symmetric form.
+
+        The extreme Ritz value converges from below long before its eigenvector does
+        (the top of a lattice's spectrum is a dense cluster), so iteration stops when it
+        has settled to 1e-12; Gershgorin caps it.  The start vector is seeded: the limit
+        is the same number every time the same scenario is built.
+        """
         if self._rho_l is None:
-            sym = self.operator.symmetric_matrix()
-            try:
-                if sym.shape[0] < 3:
-                    raise ArpackNoConvergence("tiny", [], [])
-                # A seeded start vector: ARPACK's own is random, and the limit must be
-                # the same number every time the same scenario is built.
-                start = np.random.default_rng(0).standard_normal(sym.shape[0])
-                val = eigsh(sym, k=1, which="LM", tol=1e-10, maxiter=5000, v0=start,
-                            return_eigenvectors=False)
-                self._rho_l = float(abs(val[0]))
-            except ArpackNoConvergence:
-                self._rho_l = self.operator.gershgorin_bound()
+            self._rho_l = _lanczos_extreme(self.operator)
         return self._rho_l
 
     def spectral_radius(self) -> float:

@@ -1,0 +1,389 @@
+"""The paper's figures (2-5, 7-10), each drawn from NetCDF files; never calls the engine.
+
+Each function takes the NetCDF paths it reads and ``output`` (a .png path; a .pdf is
+written beside it).  Exact solutions come from ``soilsph.exact``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only: figures are drawn on machines without a screen
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import PatchCollection  # noqa: E402
+from matplotlib.patches import Circle, Rectangle, Wedge  # noqa: E402
+
+from . import exact  # noqa: E402
+from .io import read  # noqa: E402
+from .scenario import scenario_from_json  # noqa: E402
+
+STYLE = Path(__file__).with_name("soilsph.mplstyle")
+DAY = 86400.0
+
+
+def _save(fig, output) -> None:
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(output)
+    fig.savefig(output.with_suffix(".pdf"))
+    plt.close(fig)
+
+
+def _open(path):
+    ds = read(path)
+    return ds, scenario_from_json(ds.attrs["scenario"])
+
+
+# -- figures 2-4: the arrangements ----------------------------------------------------------
+
+_ARRANGEMENT_FIGURE = {"rectangular": 2, "staggered": 3, "annular": 4}
+
+
+def arrangement(particles_nc, output) -> None:
+    """Particles near the source; the cells of those inside it by centre show the staircase."""
+    ds, sc = _open(particles_nc)
+    radius, spacing = sc.source.radius, float(ds.attrs["spacing_used"])
+    kind = sc.particles.arrangement
+    x, y, r = ds.x.values, ds.y.values, ds.r.values
+    window = 1.6 * radius
+    near = (np.abs(x) <= window + spacing) & (np.abs(y) <= window + spacing)
+    inside = r <= radius * (1 + 1e-9)
+    cells = []
+    if kind == "annular":
+        counts = {}
+        for ring in np.round(r, 9):
+            counts[ring] = counts.get(ring, 0) + 1
+        for xi, yi, ri in zip(x[inside], y[inside], r[inside]):
+            half = 180.0 / counts[np.round(ri, 9)]
+            mid = np.degrees(np.arctan2(yi, xi))
+            cells.append(Wedge((0, 0), ri + spacing / 2, mid - half, mid + half, width=spacing))
+    else:
+        for xi, yi in zip(x[inside], y[inside]):
+            cells.append(Rectangle((xi - spacing / 2, yi - spacing / 2), spacing, spacing))
+    covered = float(np.sum(ds.volume.values[inside]))
+    with plt.style.context(STYLE):
+        fig, ax = plt.subplots(figsize=(6.2, 6.2))
+        ax.add_collection(PatchCollection(cells, facecolor="#f4a582", edgecolor="#b2182b", linewidth=0.4,
+                                          label="cells of particles inside (centre rule)"))
+        ax.add_patch(Circle((0, 0), radius, fill=False, color="black", linestyle="--", linewidth=1.4,
+                            label=f"circular source, R = {radius:g} m"))
+        ax.plot(x[near & ~inside], y[near & ~inside], "o", mfc="none", mec="#4d4d4d", ms=3.5, mew=0.6,
+                label="soil particles")
+        ax.plot(x[near & inside], y[near & inside], "o", color="#b2182b", ms=3.5, label="source particles")
+        ax.set_xlim(-window, window)
+        ax.set_ylim(-window, window)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.grid(False)
+        n = _ARRANGEMENT_FIGURE.get(kind, 0)
+        ax.set_title(f"Fig. {n}: {kind} arrangement, spacing {spacing:g} m (R/{radius / spacing:.0f})\n"
+                     f"source by particle centres covers {covered / (np.pi * radius**2):.2%} of the circle's area")
+        ax.legend(loc="upper right", fontsize=7, frameon=True, framealpha=0.9)
+        _save(fig, output)
+
+
+# -- figure 5: the rod ----------------------------------------------------------------------
+
+
+def rod(run_nc, output) -> None:
+    """SPH against the exact solution at each output time, and their difference."""
+    ds, sc = _open(run_nc)
+    x = ds.x.values
+    order = np.argsort(x)
+    x = x[order]
+    show = np.abs(x) <= 1.5
+    m, s = sc.material, sc.source
+    dense = np.linspace(-1.5, 1.5, 601)
+    with plt.style.context(STYLE):
+        fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.0, 6.4), sharex=True, height_ratios=[2, 1])
+        step = max(1, int(0.05 / float(ds.attrs["spacing_used"])))
+        for k, t in enumerate(ds.time.values):
+            theta = ds.temperature.values[k, order] - sc.initial.temperature
+            ex = exact.rod_temperature_rise(x, t, m.thermal_diffusivity, s.half_width, s.strength)
+            err = float(ds.temperature_error_l2.values[k])
+            line, = top.plot(dense, exact.rod_temperature_rise(dense, t, m.thermal_diffusivity, s.half_width,
+                                                               s.strength) + sc.initial.temperature, "-")
+            top.plot(x[show][::step], (theta + sc.initial.temperature)[show][::step], "o", mfc="none",
+                     color=line.get_color(), label=f"t = {t:g} s  (relative L2 error {err:.1e})")
+            bottom.plot(x[show], (theta - ex)[show], "-", color=line.get_color())
+        top.plot([], [], "k-", label="exact (lines)")
+        top.plot([], [], "ko", mfc="none", label="SPH (markers)")
+        top.axvspan(-s.half_width, s.half_width, color="0.9", zorder=0, label=f"source, {s.strength:g} K/s")
+        top.set_ylabel("temperature (°C)")
+        top.set_title(f"Fig. 5: heated rod, SPH against the exact solution\n"
+                      f"λ = {m.thermal_diffusivity:g} m²/s, spacing {ds.attrs['spacing_used']:g} m, "
+                      f"step {ds.attrs['time_step']:g} s, {sc.particles.kernel} kernel")
+        top.legend(loc="upper left")
+        bottom.set_xlabel("x (m)")
+        bottom.set_ylabel("SPH − exact (K)")
+        bottom.axvspan(-s.half_width, s.half_width, color="0.9", zorder=0)
+        _save(fig, output)
+
+
+# -- figures 7-10: the cylinder -------------------------------------------------------------
+
+
+def radial_means(ds, name) -> tuple[np.ndarray, np.ndarray]:
+    """Volume-weighted means of ``name`` over bins one spacing wide in r (exactly the rings
+    on the annular arrangement); returns (bin-centre radius, values[time, bin])."""
+    spacing = float(ds.attrs["spacing_used"])
+    r = ds.r.values
+    edges = np.arange(0.0, r.max() + 1.5 * spacing, spacing)
+    which = np.clip(np.digitize(r, edges) - 1, 0, len(edges) - 2)
+    vol = ds.volume.values
+    weight = np.bincount(which, vol, minlength=len(edges) - 1)
+    used = weight > 0
+    centre = np.bincount(which, vol * r, minlength=len(edges) - 1)[used] / weight[used]
+    values = np.array([np.bincount(which, vol * row, minlength=len(edges) - 1)[used] / weight[used]
+                       for row in ds[name].values])
+    return centre, values
+
+
+def _exact_cylinder(sc, ds, r, t):
+    m, s = sc.material, sc.source
+    b = float(ds.attrs["exact_boundary_radius"])
+    theta = exact.finite_cylinder_temperature_rise(r, t, m.thermal_diffusivity, s.radius, s.strength, b)
+    w = exact.finite_cylinder_moisture_change(r, t, m.thermal_diffusivity, m.moisture_diffusivity,
+                                              m.thermal_moisture_diffusivity, s.radius, s.strength, b)
+    return theta + sc.initial.temperature, w + sc.initial.moisture
+
+
+def _pick_times(times, most=6):
+    if len(times) <= most:
+        return list(range(len(times)))
+    wanted = np.geomspace(times[0], times[-1], most)
+    return sorted({int(np.argmin(np.abs(np.log(times / w)))) for w in wanted})
+
+
+def _shade_inadmissible(ax):
+    """Water content below 0 is outside the physics: the paper's linear model allows it."""
+    low = ax.get_ylim()[0]
+    if low < 0:
+        ax.axhspan(low, 0, color="#fddbc7", zorder=0, label="water content < 0: outside the model's validity")
+        ax.set_ylim(bottom=low)
+
+
+_FIELD = {
+    "temperature": ("temperature (°C)", 0, "temperature_error_l2"),
+    "moisture": ("volumetric water content (–)", 1, "moisture_error_l2"),
+}
+
+
+def _caption(sc, ds):
+    m = sc.material
+    return (f"λ = {m.thermal_diffusivity:g} m²/s, D_w = {m.moisture_diffusivity:g} m²/s, "
+            f"D_T = {m.thermal_moisture_diffusivity:g} m²/(s·K), φ = {sc.source.strength:g} K/s, "
+            f"R = {sc.source.radius:g} m; {sc.particles.arrangement}, spacing {ds.attrs['spacing_used']:g} m, "
+            f"{ds.attrs['integrator']}")
+
+
+def _profiles(run_nc, output, name, number) -> None:
+    ds, sc = _open(run_nc)
+    label, which, err_name = _FIELD[name]
+    d = 2 * sc.source.radius
+    centre, values = radial_means(ds, name)
+    dense = np.linspace(0, sc.domain.radius, 400)
+    with plt.style.context(STYLE):
+        fig, ax = plt.subplots()
+        for k in _pick_times(ds.time.values):
+            t = float(ds.time.values[k])
+            line, = ax.plot(dense / d, _exact_cylinder(sc, ds, dense, t)[which], "-")
+            ax.plot(centre[::2] / d, values[k, ::2], "o", mfc="none", color=line.get_color(),
+                    label=f"t = {t / DAY:g} d  (relative L2 error {float(ds[err_name][k]):.1e})")
+        ax.plot([], [], "k-", label="exact (lines)")
+        ax.plot([], [], "ko", mfc="none", label="SPH ring means (markers)")
+        if name == "moisture":
+            ax.axhline(sc.initial.moisture, color="0.5", linewidth=0.8, linestyle=":")
+            _shade_inadmissible(ax)
+        ax.axvline(0.5, color="0.6", linewidth=0.8, linestyle="--")
+        ax.text(0.5, ax.get_ylim()[1], " source edge", va="top", fontsize=8, color="0.4")
+        ax.set_xlabel("r / d  (distance from the source centre / source diameter)")
+        ax.set_ylabel(label)
+        what = "Temperature" if name == "temperature" else "Volumetric water content"
+        ax.set_title(f"Fig. {number}: {what} against distance at several times\n{_caption(sc, ds)}", fontsize=9)
+        ax.legend(loc="upper right")
+        _save(fig, output)
+
+
+def temperature_profiles(run_nc, output) -> None:
+    _profiles(run_nc, output, "temperature", 7)
+
+
+def moisture_profiles(run_nc, output) -> None:
+    _profiles(run_nc, output, "moisture", 8)
+
+
+HISTORY_RADII = (0.5, 1.0, 1.5, 2.0, 4.0, 6.0)  # r / R
+
+
+def _histories(run_nc, output, name, number) -> None:
+    ds, sc = _open(run_nc)
+    label, which, _ = _FIELD[name]
+    radius = sc.source.radius
+    centre, values = radial_means(ds, name)
+    times = ds.time.values
+    dense_t = np.geomspace(times[0], times[-1], 120)
+    with plt.style.context(STYLE):
+        fig, ax = plt.subplots()
+        for ratio in HISTORY_RADII:
+            r = ratio * radius
+            if r > sc.domain.radius:
+                continue
+            sph = np.array([np.interp(r, centre, values[k]) for k in range(len(times))])
+            ex_dense = np.array([_exact_cylinder(sc, ds, np.array([r]), t)[which][0] for t in dense_t])
+            ex = np.array([_exact_cylinder(sc, ds, np.array([r]), t)[which][0] for t in times])
+            base = sc.initial.temperature if name == "temperature" else sc.initial.moisture
+            scale = max(np.abs(ex - base).max(), 1e-300)
+            err = np.abs(sph - ex).max() / scale
+            line, = ax.plot(dense_t / DAY, ex_dense, "-")
+            ax.plot(times / DAY, sph, "o", mfc="none", color=line.get_color(),
+                    label=f"r/R = {ratio:g}  (max error {err:.1e} of the change)")
+        ax.plot([], [], "k-", label="exact (lines)")
+        ax.plot([], [], "ko", mfc="none", label="SPH, interpolated in r (markers)")
+        if name == "moisture":
+            _shade_inadmissible(ax)
+        ax.set_xscale("log")
+        ax.set_xlabel("time since the source was switched on (days)")
+        ax.set_ylabel(label)
+        what = "Temperature" if name == "temperature" else "Volumetric water content"
+        ax.set_title(f"Fig. {number}: {what} against time at several distances\n{_caption(sc, ds)}", fontsize=9)
+        ax.legend(loc="best")
+        _save(fig, output)
+
+
+def temperature_histories(run_nc, output) -> None:
+    _histories(run_nc, output, "temperature", 9)
+
+
+def moisture_histories(run_nc, output) -> None:
+    _histories(run_nc, output, "moisture", 10)
+
+
+# -- the accuracy atlas ---------------------------------------------------------------------
+
+_MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*"]
+
+
+def _methods(ds):
+    """(label, selection) for every combination of the swept parameters other than spacing."""
+    import itertools
+
+    others = [d for d in ds.dims if d not in ("time", "spacing_ratio")]
+    for combo in itertools.product(*(ds[d].values for d in others)):
+        sel = dict(zip(others, combo))
+        label = ", ".join(f"{v}" for v in combo) or "engine"
+        yield label, sel
+
+
+def work_precision(gathered_nc, output) -> None:
+    """Error against solve wall time, one curve per method, one marker shape per spacing."""
+    ds = read(gathered_nc)
+    sc = scenario_from_json(ds.attrs["base_scenario"])
+    fields = [f for f in ("temperature_error_l2", "moisture_error_l2") if f in ds and np.isfinite(ds[f]).any()]
+    ratios = ds.spacing_ratio.values
+    t_last = float(ds.time[-1])
+    with plt.style.context(STYLE):
+        fig, axes = plt.subplots(1, len(fields), figsize=(6.0 * len(fields), 4.8), squeeze=False)
+        for ax, field in zip(axes[0], fields):
+            for label, sel in _methods(ds):
+                sub = ds.sel(sel).isel(time=-1)
+                wall, err = sub.solve_wall_time.values, sub[field].values
+                ok = np.isfinite(wall) & np.isfinite(err)
+                if not ok.any():
+                    continue
+                line, = ax.plot(wall[ok], err[ok], "-", linewidth=1.0, label=label)
+                for k in np.flatnonzero(ok):
+                    ax.plot(wall[k], err[k], _MARKERS[k % len(_MARKERS)], color=line.get_color(), mfc="none")
+            for k, ratio in enumerate(ratios):
+                ax.plot([], [], _MARKERS[k % len(_MARKERS)], color="k", mfc="none", label=f"spacing {_width(sc)}/{ratio}")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("solve wall time (s, this machine, 1 thread per run)")
+            ax.set_ylabel(f"relative L2 error of {field.split('_')[0]} change (–)")
+            ax.set_title(f"{field.split('_')[0]} at t = {_time_label(t_last)}, {ds.attrs['error_region']}")
+            ax.legend(fontsize=6, loc="best")
+        fig.suptitle(f"Error against run time: {sc.scene} sweep", fontsize=11)
+        _save(fig, output)
+
+
+def convergence(gathered_nc, output) -> None:
+    """Error against spacing, with each method's observed order in the legend."""
+    from .atlas import observed_order
+
+    ds = read(gathered_nc)
+    sc = scenario_from_json(ds.attrs["base_scenario"])
+    width = sc.source.radius if sc.scene == "cylinder" else sc.source.half_width
+    spacing = width / ds.spacing_ratio.values.astype(float)
+    fields = [f for f in ("temperature_error_l2", "moisture_error_l2") if f in ds and np.isfinite(ds[f]).any()]
+    with plt.style.context(STYLE):
+        fig, axes = plt.subplots(1, len(fields), figsize=(6.0 * len(fields), 4.8), squeeze=False)
+        for ax, field in zip(axes[0], fields):
+            for label, sel in _methods(ds):
+                err = ds.sel(sel).isel(time=-1)[field].values
+                ok = np.isfinite(err)
+                if ok.sum() < 2:
+                    continue
+                order = observed_order(spacing[ok][-3:], err[ok][-3:]) if ok.sum() >= 3 else observed_order(
+                    spacing[ok], err[ok])
+                ax.plot(spacing[ok], err[ok], "o-", mfc="none", label=f"{label}: order {order:.2f}")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.invert_xaxis()
+            ax.set_xlabel("particle spacing (m)")
+            ax.set_ylabel(f"relative L2 error of {field.split('_')[0]} change (–)")
+            ax.set_title(f"{field.split('_')[0]} at t = {_time_label(float(ds.time[-1]))}; "
+                         "order fitted over the finest three")
+            ax.legend(fontsize=6, loc="best")
+        fig.suptitle(f"Convergence with spacing: {sc.scene} sweep", fontsize=11)
+        _save(fig, output)
+
+
+def error_profiles(*run_ncs, output) -> None:
+    """Radial profile of the pointwise temperature error, one curve per run (arrangement/rule)."""
+    with plt.style.context(STYLE):
+        fig, ax = plt.subplots()
+        for path in run_ncs:
+            ds, sc = _open(path)
+            t = float(ds.time[-1])
+            theta_ex, _ = _exact_cylinder(sc, ds, ds.r.values, t)
+            err = (ds.temperature.values[-1] - theta_ex) / (theta_ex.max() - sc.initial.temperature)
+            ds = ds.assign(point_error=(("time", "particle"), np.broadcast_to(err, ds.temperature.shape)))
+            centre, values = radial_means(ds, "point_error")
+            p = sc.particles
+            ax.plot(centre / (2 * sc.source.radius), values[-1], "-",
+                    label=f"{p.arrangement}, {sc.source.rule.replace('_', ' ')} rule, {p.operator}")
+        ax.axvline(0.5, color="0.6", linewidth=0.8, linestyle="--")
+        ax.axhline(0, color="0.3", linewidth=0.6)
+        ax.set_xlabel("r / d  (distance from the source centre / source diameter)")
+        ax.set_ylabel("(SPH − exact) / max temperature rise (–), ring means")
+        ax.set_title(f"Pointwise temperature error at t = {_time_label(t)}, spacing {ds.attrs['spacing_used']:g} m")
+        ax.legend(fontsize=7)
+        _save(fig, output)
+
+
+def _width(sc):
+    return "R" if sc.scene == "cylinder" else "a"
+
+
+def _time_label(t):
+    return f"{t / DAY:g} days" if t >= DAY else f"{t:g} s"
+
+
+FIGURES = {
+    "fig02": arrangement,
+    "fig03": arrangement,
+    "fig04": arrangement,
+    "fig05": rod,
+    "fig07": temperature_profiles,
+    "fig08": moisture_profiles,
+    "fig09": temperature_histories,
+    "fig10": moisture_histories,
+    "work_precision": work_precision,
+    "convergence": convergence,
+    "error_profiles": error_profiles,
+}
