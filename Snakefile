@@ -39,6 +39,8 @@ def profile_points(wildcards):
     return [f"results/sweeps/cylinder/{atlas.point_name(p)}/result.nc" for p in points]
 
 
+
+
 wildcard_constraints:
     scene="[^/]+",
     sweep="[^/]+",
@@ -62,6 +64,8 @@ rule run_scene:
         "config/scenes/{scene}.yaml",
     output:
         "results/runs/{scene}.nc",
+    conda:
+        "config/envs/soilsph.yaml"
     log:
         "results/logs/run_{scene}.log",
     benchmark:
@@ -78,6 +82,8 @@ rule arrangement:
     params:
         spacing=CFG.arrangement_figures.spacing,
         radius=CFG.arrangement_figures.domain_radius,
+    conda:
+        "config/envs/soilsph.yaml"
     log:
         "results/logs/arrangement_{arrangement}.log",
     shell:
@@ -92,6 +98,8 @@ rule figure_arrangement:
         png=report("results/figures/fig{number}_{arrangement}.png", caption="config/report/arrangement.rst",
                    category="Paper figures"),
         pdf="results/figures/fig{number}_{arrangement}.pdf",
+    conda:
+        "config/envs/soilsph.yaml"
     log:
         "results/logs/fig{number}_{arrangement}.log",
     shell:
@@ -104,6 +112,8 @@ rule figure_rod:
     output:
         png=report("results/figures/fig05_rod.png", caption="config/report/rod.rst", category="Paper figures"),
         pdf="results/figures/fig05_rod.pdf",
+    conda:
+        "config/envs/soilsph.yaml"
     log:
         "results/logs/fig05_rod.log",
     shell:
@@ -119,6 +129,8 @@ rule figure_cylinder:
         pdf="results/figures/fig{number}_{what}.pdf",
     wildcard_constraints:
         number="07|08|09|10",
+    conda:
+        "config/envs/soilsph.yaml"
     log:
         "results/logs/fig{number}_{what}.log",
     shell:
@@ -137,6 +149,8 @@ rule sweep_point:
     resources:
         mem_mb=4000,
         runtime=30,
+    conda:
+        "config/envs/soilsph.yaml"
     log:
         "results/logs/sweeps/{sweep}/{point}.log",
     benchmark:
@@ -155,6 +169,8 @@ rule gather_sweep:
         md="results/accuracy/{sweep}.md",
     params:
         atlas=CFG.atlas,
+    conda:
+        "config/envs/soilsph.yaml"
     log:
         "results/logs/gather_{sweep}.log",
     shell:
@@ -171,6 +187,8 @@ rule figure_atlas:
         pdf="results/figures/atlas_{sweep}_{kind}.pdf",
     wildcard_constraints:
         kind="work_precision|convergence",
+    conda:
+        "config/envs/soilsph.yaml"
     log:
         "results/logs/atlas_{sweep}_{kind}.log",
     shell:
@@ -184,6 +202,8 @@ rule figure_error_profiles:
         png=report("results/figures/atlas_cylinder_error_profiles.png", caption="config/report/atlas.rst",
                    category="Accuracy atlas"),
         pdf="results/figures/atlas_cylinder_error_profiles.pdf",
+    conda:
+        "config/envs/soilsph.yaml"
     log:
         "results/logs/atlas_cylinder_error_profiles.log",
     shell:
@@ -193,6 +213,8 @@ rule figure_error_profiles:
 rule stability_report:
     output:
         report("results/stability/report.md", caption="config/report/stability.rst", category="Stability"),
+    conda:
+        "config/envs/soilsph.yaml"
     log:
         "results/logs/stability_report.log",
     benchmark:

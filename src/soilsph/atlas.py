@@ -64,13 +64,14 @@ def overrides(scene_path, sweep: dict, point: dict) -> list[str]:
     """The ``section.key=value`` overrides that turn the base scene into this point."""
     base = load_scenario(scene_path)
     width = base.source.radius if base.scene == "cylinder" else base.source.half_width
-    sets = [f"{k}={v}" for k, v in sweep.get("fixed", {}).items()]
+    # JSON is YAML: numbers, lists, strings and null all survive the round trip.
+    sets = [f"{k}={json.dumps(v)}" for k, v in sweep.get("fixed", {}).items()]
     for name, value in point.items():
         if name == "spacing_ratio":
             value = width / float(value)
-        if name == "step" and value in ("auto", None):
-            value = "null"
-        sets.append(f"{PARAMETERS[name]}={value}")
+        if name == "step" and value == "auto":
+            value = None
+        sets.append(f"{PARAMETERS[name]}={json.dumps(value)}")
     return sets
 
 

@@ -296,7 +296,8 @@ def work_precision(gathered_nc, output) -> None:
                 ok = np.isfinite(wall) & np.isfinite(err)
                 if not ok.any():
                     continue
-                line, = ax.plot(wall[ok], err[ok], "-", linewidth=1.0, label=label)
+                dashed = "centre" in sel.values()  # the paper's source rule
+                line, = ax.plot(wall[ok], err[ok], "--" if dashed else "-", linewidth=1.0, label=label)
                 for k in np.flatnonzero(ok):
                     ax.plot(wall[k], err[k], _MARKERS[k % len(_MARKERS)], color=line.get_color(), mfc="none")
             for k, ratio in enumerate(ratios):
@@ -330,7 +331,8 @@ def convergence(gathered_nc, output) -> None:
                     continue
                 order = observed_order(spacing[ok][-3:], err[ok][-3:]) if ok.sum() >= 3 else observed_order(
                     spacing[ok], err[ok])
-                ax.plot(spacing[ok], err[ok], "o-", mfc="none", label=f"{label}: order {order:.2f}")
+                style = "o--" if "centre" in sel.values() else "o-"
+                ax.plot(spacing[ok], err[ok], style, mfc="none", label=f"{label}: order {order:.2f}")
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.invert_xaxis()
