@@ -27,7 +27,7 @@ sweep_sets:
         time.outputs: [86400.0, 432000.0]
         time.integrator: krylov
       vary:
-        spacing_ratio: [5, 10, 20]
+        spacing_ratio: [5, 10, 20, 40]   # four levels: three refinements for the observed order
         arrangement: [rectangular, staggered, annular]
         rule: [volume_fraction, centre]
         operator: [brookshaw, corrected]

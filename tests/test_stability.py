@@ -11,9 +11,10 @@ from soilsph.scenario import parse_scenario
 from soilsph.simulate import Engine, InadmissibleMoistureWarning
 
 CASES = catalogue.cases()
+PARAMS = [pytest.param(c, id=f"{c.number}-{c.title}", marks=[pytest.mark.slow] if c.heavy else []) for c in CASES]
 
 
-@pytest.mark.parametrize("case", CASES, ids=[f"{c.number}-{c.title}" for c in CASES])
+@pytest.mark.parametrize("case", PARAMS)
 def test_catalogue_case(case):
     outcome = catalogue.run_case(case)
     assert outcome.outcome == case.expect, outcome.note

@@ -52,6 +52,7 @@ class Case:
     expect: str  # "runs" or "refused"
     check: Callable | None = None  # (dataset, scenario) -> (ok, error, note)
     step_factor: float | None = None  # step as a multiple of the explicit limit
+    heavy: bool = False  # minutes and gigabytes: in the pipeline's report, and the slow tests
 
     def scenario_model(self) -> Cylinder:
         d = dict(self.scenario)
@@ -90,6 +91,14 @@ def _linear_in_strength(ds, sc):
     scale = np.abs(small.temperature.values - 20.0).max()
     rel = float(max(dev_t / scale, dev_w / np.abs(small.moisture.values - 0.25).max()))
     return rel < 1e-12, rel, f"relative deviation from linear scaling {rel:.1e}"
+
+
+def _memory_per_particle(ds, sc):
+    per = float(ds.attrs["peak_memory"]) / int(ds.attrs["particles"])
+    ok = per * int(ds.attrs["particles"]) < 8 * 2**30  # well within the 24 GiB machine
+    return ok and float(ds.temperature_error_l2.max()) < 1e-2, per, (
+        f"{int(ds.attrs['particles']):,} particles, peak {per:.0f} B per particle "
+        f"({float(ds.attrs['peak_memory']) / 2**30:.2f} GiB); theta error {float(ds.temperature_error_l2.max()):.2e}")
 
 
 def _steady_state(ds, sc):
@@ -140,6 +149,10 @@ def cases() -> list[Case]:
     for integ in ("trbdf2", "rkl2"):
         out.append(Case(6, f"{integ}, step 1 % above the explicit limit", _base(time={"integrator": integ}),
                         "runs", ACCURATE, 1.01))
+    # 1e6 particles: R/10 on a 28.2 m disk, two days, exact in time.
+    out.append(Case(8, "a million particles (krylov, 2 days)",
+                    _base(domain={"radius": 28.2}, time={"integrator": "krylov"}), "runs",
+                    _memory_per_particle, heavy=True))
     out.append(Case(7, "source narrower than two spacings", _base(particles={"spacing": 0.6}, domain={"radius": 5.0}),
                     "refused"))
     return out
@@ -157,6 +170,8 @@ class Outcome:
 
 
 def run_case(case: Case) -> Outcome:
+    import tracemalloc
+
     start = time.perf_counter()
     step = None
     try:
@@ -164,7 +179,12 @@ def run_case(case: Case) -> Outcome:
         step = sc.time.step
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
+            if case.heavy:  # NumPy's allocations are traced: the engine's arrays, at their peak
+                tracemalloc.start()
             ds = simulate(sc)
+            if case.heavy:
+                ds.attrs["peak_memory"] = tracemalloc.get_traced_memory()[1]
+                tracemalloc.stop()
     except (ScenarioError, StabilityError) as err:
         wall = time.perf_counter() - start
         return Outcome(case, "refused", case.expect == "refused", step, None, str(err).split(": ", 1)[-1], wall)
@@ -189,7 +209,10 @@ def report(outcomes: list[Outcome]) -> str:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    outcomes = [run_case(c) for c in cases()]
+    outcomes = []
+    for c in cases():
+        outcomes.append(run_case(c))
+        print(f"case {c.number}: {c.title}: {outcomes[-1].outcome}", file=sys.stderr, flush=True)
     text = report(outcomes)
     if argv:
         Path(argv[0]).parent.mkdir(parents=True, exist_ok=True)

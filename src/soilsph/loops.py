@@ -15,22 +15,53 @@ import numpy as np
 def apply_laplacian(indptr, indices, weights, diagonal, field, out):
     """out = L field."""
     for i in nb.prange(diagonal.size):
-        acc = diagonal[i] * field[i]
-        for k in range(indptr[i], indptr[i + 1]):
-            acc += weights[k] * field[indices[k]]
-        out[i] = acc
+        out[i] = _row_sum(indptr, indices, weights, diagonal, field, i)
+
+
+# The Euler loops keep their prange in the function itself, and swap buffers by writing
+# the two half-steps out: a cached function calling another parallel one crashed when
+# loaded from numba's cache, and a prange over arrays chosen in a branch computed wrong
+# values (both seen here, numba 0.68).
+
+
+@nb.njit(inline="always")
+def _row_sum(indptr, indices, weights, diagonal, field, i):
+    acc = diagonal[i] * field[i]
+    for k in range(indptr[i], indptr[i + 1]):
+        acc += weights[k] * field[indices[k]]
+    return acc
+
+
+@nb.njit(inline="always")
+def _row_sums(indptr, indices, weights, diagonal, theta, w, i):
+    lt = diagonal[i] * theta[i]
+    lw = diagonal[i] * w[i]
+    for k in range(indptr[i], indptr[i + 1]):
+        col = indices[k]
+        lt += weights[k] * theta[col]
+        lw += weights[k] * w[col]
+    return lt, lw
 
 
 @nb.njit(parallel=True, cache=True)
 def euler_heat(indptr, indices, weights, diagonal, diffusivity, source, dt, n_steps, theta, work):
-    """n_steps explicit Euler steps of theta' = diffusivity L theta + source, in place."""
+    """n_steps explicit Euler steps of theta' = diffusivity L theta + source, in place.
+
+    The two buffers swap roles each step (no copy back), so a step streams the operator
+    and the field once.
+    """
     n = diagonal.size
-    for _ in range(n_steps):
+    for _ in range(n_steps // 2):
         for i in nb.prange(n):
-            acc = diagonal[i] * theta[i]
-            for k in range(indptr[i], indptr[i + 1]):
-                acc += weights[k] * theta[indices[k]]
-            work[i] = theta[i] + dt * (diffusivity * acc + source[i])
+            work[i] = theta[i] + dt * (diffusivity * _row_sum(indptr, indices, weights, diagonal, theta, i)
+                                       + source[i])
+        for i in nb.prange(n):
+            theta[i] = work[i] + dt * (diffusivity * _row_sum(indptr, indices, weights, diagonal, work, i)
+                                       + source[i])
+    if n_steps % 2 == 1:
+        for i in nb.prange(n):
+            work[i] = theta[i] + dt * (diffusivity * _row_sum(indptr, indices, weights, diagonal, theta, i)
+                                       + source[i])
         theta[:] = work
 
 
@@ -40,19 +71,21 @@ def euler_coupled(indptr, indices, weights, diagonal, thermal, moisture, cross, 
     """n_steps explicit Euler steps of the paper's (9)-(10), in place.
 
     theta' = thermal L theta + source;  w' = cross L theta + moisture L w.
-    One pass over the operator serves both fields.
+    One pass over the operator serves both fields; buffers swap instead of copying.
     """
     n = diagonal.size
-    for _ in range(n_steps):
-        for i in nb.prange(n):
-            lt = diagonal[i] * theta[i]
-            lw = diagonal[i] * w[i]
-            for k in range(indptr[i], indptr[i + 1]):
-                col = indices[k]
-                lt += weights[k] * theta[col]
-                lw += weights[k] * w[col]
-            work_theta[i] = theta[i] + dt * (thermal * lt + source[i])
-            work_w[i] = w[i] + dt * (cross * lt + moisture * lw)
+    for half in range(n_steps):
+        if half % 2 == 0:
+            for i in nb.prange(n):
+                lt, lw = _row_sums(indptr, indices, weights, diagonal, theta, w, i)
+                work_theta[i] = theta[i] + dt * (thermal * lt + source[i])
+                work_w[i] = w[i] + dt * (cross * lt + moisture * lw)
+        else:
+            for i in nb.prange(n):
+                lt, lw = _row_sums(indptr, indices, weights, diagonal, work_theta, work_w, i)
+                theta[i] = work_theta[i] + dt * (thermal * lt + source[i])
+                w[i] = work_w[i] + dt * (cross * lt + moisture * lw)
+    if n_steps % 2 == 1:
         theta[:] = work_theta
         w[:] = work_w
 
@@ -101,3 +134,55 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
     for i in nb.prange(u.size):
         u[i] -= alpha * v[i]
     return alpha, np.sqrt(dot(u, u))
+
+
+@nb.njit(cache=True)
+def _sort_row(cols, vals, start, stop):
+    """Insertion sort of one short row by column (rows hold a few dozen entries)."""
+    for a in range(start + 1, stop):
+        c, v = cols[a], vals[a]
+        b = a - 1
+        while b >= start and cols[b] > c:
+            cols[b + 1] = cols[b]
+            vals[b + 1] = vals[b]
+            b -= 1
+        cols[b + 1] = c
+        vals[b + 1] = v
+
+
+@nb.njit(cache=True)
+def csr_from_pairs(n_inner, first, second, coefficient, volume):
+    """The operator's CSR arrays from neighbour pairs, in O(pairs).
+
+    Pair (i, j) with coefficient c gives row i the entry V_j c at column j, and row j
+    V_i c at column i; only rows of domain particles (index < n_inner) are kept, and
+    entries in held columns go to the diagonal alone.  Rows are sorted by column, so
+    the result does not depend on the order the pairs came in.
+    """
+    counts = np.zeros(n_inner + 1, dtype=np.int64)
+    diagonal = np.zeros(n_inner)
+    for k in range(first.size):
+        i, j = first[k], second[k]
+        if i < n_inner:
+            diagonal[i] -= volume[j] * coefficient[k]
+        if j < n_inner:
+            diagonal[j] -= volume[i] * coefficient[k]
+        if i < n_inner and j < n_inner:
+            counts[i + 1] += 1
+            counts[j + 1] += 1
+    indptr = np.cumsum(counts)
+    cursor = indptr[:-1].copy()
+    cols = np.empty(indptr[-1], dtype=np.int32)
+    vals = np.empty(indptr[-1])
+    for k in range(first.size):
+        i, j = first[k], second[k]
+        if i < n_inner and j < n_inner:
+            cols[cursor[i]] = j
+            vals[cursor[i]] = volume[j] * coefficient[k]
+            cursor[i] += 1
+            cols[cursor[j]] = i
+            vals[cursor[j]] = volume[i] * coefficient[k]
+            cursor[j] += 1
+    for r in range(n_inner):
+        _sort_row(cols, vals, indptr[r], indptr[r + 1])
+    return indptr, cols, vals, diagonal

@@ -15,14 +15,17 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from . import loops
 from .geometry import Particles
 from .kernels import KERNELS
 
 
 @dataclass(frozen=True)
 class Operator:
-    indptr: np.ndarray  # int64 (n + 1,)
-    indices: np.ndarray  # int32 (nnz,), column of each off-diagonal entry
+    # Unsigned, so numba's loops skip the negative-index wraparound check on every
+    # access (a third of the step's time when measured).
+    indptr: np.ndarray  # uint64 (n + 1,)
+    indices: np.ndarray  # uint32 (nnz,), column of each off-diagonal entry
     weights: np.ndarray  # float64 (nnz,), V_j c_ij, 1/m^2
     diagonal: np.ndarray  # float64 (n,), -sum over all neighbours (held ones too), 1/m^2
     volume: np.ndarray  # float64 (n,), the rows' particle volumes
@@ -37,7 +40,8 @@ class Operator:
 
     def matrix(self) -> sp.csr_matrix:
         """L as a scipy CSR matrix (diagonal included)."""
-        off = sp.csr_matrix((self.weights, self.indices, self.indptr), shape=(self.size, self.size))
+        off = sp.csr_matrix((self.weights, self.indices.astype(np.int32), self.indptr.astype(np.int64)),
+                            shape=(self.size, self.size))
         return (off + sp.diags(self.diagonal)).tocsr()
 
     def symmetric_matrix(self) -> sp.csr_matrix:
@@ -47,14 +51,14 @@ class Operator:
 
     def gershgorin_bound(self) -> float:
         """An upper bound on the spectral radius of L, 1/m^2 (Gershgorin, on rows)."""
-        row_sums = np.add.reduceat(self.weights, self.indptr[:-1]) if self.nnz else 0.0
+        row_sums = np.add.reduceat(self.weights, self.indptr[:-1].astype(np.int64)) if self.nnz else 0.0
         row_sums = np.where(np.diff(self.indptr) > 0, row_sums, 0.0)
         return float(np.max(np.abs(self.diagonal) + row_sums))
 
 
 def neighbour_pairs(position: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All pairs i < j closer than ``reach``, with their distances."""
-    tree = cKDTree(position)
+    tree = cKDTree(position, balanced_tree=False, compact_nodes=False)  # faster to build, same pairs
     pairs = tree.query_pairs(reach, output_type="ndarray")
     i, j = pairs[:, 0], pairs[:, 1]
     dist = np.sqrt(np.sum((position[i] - position[j]) ** 2, axis=1))
@@ -83,20 +87,7 @@ def assemble(particles: Particles, kernel: str, smoothing_ratio: float, correcte
         # domain particle's factor alone (i < j, so i is the domain side).
         held = j >= particles.n_inner
         c = c * np.where(held, factor[i], 0.5 * (factor[i] + factor[j]))
-    n = particles.n_inner
-    rows = np.concatenate([i, j])
-    cols = np.concatenate([j, i])
-    vals = np.concatenate([vol[j] * c, vol[i] * c])
-    in_domain = rows < n
-    rows, cols, vals = rows[in_domain], cols[in_domain], vals[in_domain]
-    diagonal = -np.bincount(rows, vals, minlength=n)
-    both = cols < n
-    off = sp.csr_matrix((vals[both], (rows[both], cols[both])), shape=(n, n))
-    off.sort_indices()
-    return Operator(
-        indptr=off.indptr.astype(np.int64),
-        indices=off.indices.astype(np.int32),
-        weights=off.data.astype(np.float64),
-        diagonal=diagonal,
-        volume=vol[:n].copy(),
-    )
+    indptr, indices, weights, diagonal = loops.csr_from_pairs(particles.n_inner, i, j, c, vol)
+    return Operator(indptr=indptr.astype(np.uint64), indices=indices.astype(np.uint32), weights=weights,
+                    diagonal=diagonal,
+                    volume=vol[: particles.n_inner].copy())
