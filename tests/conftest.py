@@ -18,25 +18,23 @@ def scene_dict(name: str) -> dict:
     return yaml.safe_load((SCENES / f"{name}.yaml").read_text())
 
 
-def cylinder(**changes) -> object:
-    """The repository's cylinder with nested overrides, e.g. particles={"arrangement": ...}."""
-    d = copy.deepcopy(scene_dict("cylinder"))
+def scene(name: str, **changes) -> object:
+    """The repository's scene ``name`` with nested overrides, e.g. particles={"arrangement": ...}."""
+    d = copy.deepcopy(scene_dict(name))
     for key, value in changes.items():
         if isinstance(value, dict) and isinstance(d.get(key), dict):
             d[key].update(value)
         else:
             d[key] = value
     return parse_scenario(d)
+
+
+def cylinder(**changes) -> object:
+    return scene("cylinder", **changes)
 
 
 def rod(**changes) -> object:
-    d = copy.deepcopy(scene_dict("rod"))
-    for key, value in changes.items():
-        if isinstance(value, dict) and isinstance(d.get(key), dict):
-            d[key].update(value)
-        else:
-            d[key] = value
-    return parse_scenario(d)
+    return scene("rod", **changes)
 
 
 FIVE_DAYS = 432000.0

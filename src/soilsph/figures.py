@@ -168,9 +168,10 @@ def _shade_inadmissible(ax):
         ax.set_ylim(bottom=low)
 
 
+# field: (axis label, index in _exact_cylinder's result, error variable, title word)
 _FIELD = {
-    "temperature": ("temperature (°C)", 0, "temperature_error_l2"),
-    "moisture": ("volumetric water content (–)", 1, "moisture_error_l2"),
+    "temperature": ("temperature (°C)", 0, "temperature_error_l2", "Temperature"),
+    "moisture": ("volumetric water content (–)", 1, "moisture_error_l2", "Volumetric water content"),
 }
 
 
@@ -184,7 +185,7 @@ def _caption(sc, ds):
 
 def _profiles(run_nc, output, name, number) -> None:
     ds, sc = _open(run_nc)
-    label, which, err_name = _FIELD[name]
+    label, which, err_name, what = _FIELD[name]
     d = 2 * sc.source.radius
     centre, values = radial_means(ds, name)
     dense = np.linspace(0, sc.domain.radius, 400)
@@ -204,7 +205,6 @@ def _profiles(run_nc, output, name, number) -> None:
         ax.text(0.5, ax.get_ylim()[1], " source edge", va="top", fontsize=8, color="0.4")
         ax.set_xlabel("r / d  (distance from the source centre / source diameter)")
         ax.set_ylabel(label)
-        what = "Temperature" if name == "temperature" else "Volumetric water content"
         ax.set_title(f"Fig. {number}: {what} against distance at several times\n{_caption(sc, ds)}", fontsize=9)
         ax.legend(loc="upper right")
         _save(fig, output)
@@ -223,7 +223,7 @@ HISTORY_RADII = (0.5, 1.0, 1.5, 2.0, 4.0, 6.0)  # r / R
 
 def _histories(run_nc, output, name, number) -> None:
     ds, sc = _open(run_nc)
-    label, which, _ = _FIELD[name]
+    label, which, _, what = _FIELD[name]
     radius = sc.source.radius
     centre, values = radial_means(ds, name)
     times = ds.time.values
@@ -250,7 +250,6 @@ def _histories(run_nc, output, name, number) -> None:
         ax.set_xscale("log")
         ax.set_xlabel("time since the source was switched on (days)")
         ax.set_ylabel(label)
-        what = "Temperature" if name == "temperature" else "Volumetric water content"
         ax.set_title(f"Fig. {number}: {what} against time at several distances\n{_caption(sc, ds)}", fontsize=9)
         ax.legend(loc="best")
         _save(fig, output)
