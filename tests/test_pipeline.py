@@ -1,11 +1,9 @@
 """The Snakemake pipeline end to end, on a reduced config: every figure and dataset is
 produced and opens; a second run does nothing; editing one scene reruns only its part."""
 
-import copy
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import xarray as xr

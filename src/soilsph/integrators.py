@@ -24,15 +24,6 @@ class State:
     theta: np.ndarray
     w: np.ndarray | None = None
 
-    def vector(self) -> np.ndarray:
-        return self.theta if self.w is None else np.concatenate([self.theta, self.w])
-
-    def assign(self, u: np.ndarray) -> None:
-        n = self.theta.size
-        self.theta[:] = u[:n]
-        if self.w is not None:
-            self.w[:] = u[n:]
-
 
 def _segments(t0: float, t1: float, step: float) -> tuple[int, float]:
     """Whole number of equal steps, none longer than ``step``, that land exactly on t1."""

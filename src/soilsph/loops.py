@@ -90,13 +90,6 @@ def euler_coupled(indptr, indices, weights, diagonal, thermal, moisture, cross, 
         w[:] = work_w
 
 
-@nb.njit(parallel=True, cache=True)
-def axpby(a, x, b, y, out):
-    """out = a x + b y."""
-    for i in nb.prange(x.size):
-        out[i] = a * x[i] + b * y[i]
-
-
 # Reductions are summed in fixed blocks, then the block sums in order, so a dot product
 # is the same to the last bit whatever the number of threads.
 _BLOCK = 4096

@@ -44,11 +44,6 @@ class Operator:
                             shape=(self.size, self.size))
         return (off + sp.diags(self.diagonal)).tocsr()
 
-    def symmetric_matrix(self) -> sp.csr_matrix:
-        """M^(1/2) L M^(-1/2): symmetric, with the same (real, <= 0) eigenvalues as L."""
-        s = np.sqrt(self.volume)
-        return (sp.diags(s) @ self.matrix() @ sp.diags(1.0 / s)).tocsr()
-
     def gershgorin_bound(self) -> float:
         """An upper bound on the spectral radius of L, 1/m^2 (Gershgorin, on rows)."""
         row_sums = np.add.reduceat(self.weights, self.indptr[:-1].astype(np.int64)) if self.nnz else 0.0

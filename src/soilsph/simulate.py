@@ -103,7 +103,7 @@ def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | 
     """Run ``scenario`` and return its results as a labelled Dataset (see README: outputs)."""
     engine = engine or Engine.build(scenario)
     integrator = engine.integrator()  # refuses an unstable step before any work
-    parts, n = engine.particles, engine.particles.n_inner
+    n = engine.particles.n_inner
     _warm_up(engine)
     state = State(np.zeros(n), np.zeros(n) if scenario.has_moisture else None)
     outputs = scenario.time.outputs

@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.linalg import eigvalsh_tridiagonal
 
 from . import loops
@@ -87,23 +86,6 @@ class LinearSystem:
         """The largest stable explicit Euler step, s: 2 / spectral radius of A."""
         rho = self.spectral_radius()
         return np.inf if rho == 0 else 2.0 / rho
-
-    def matrix(self) -> sp.csr_matrix:
-        """A as one sparse matrix over u = (theta, w) (for the scipy-based schemes)."""
-        lap = self.operator.matrix()
-        if not self.has_moisture:
-            return (self.thermal_diffusivity * lap).tocsr()
-        return sp.bmat(
-            [[self.thermal_diffusivity * lap, None],
-             [self.thermal_moisture_diffusivity * lap, self.moisture_diffusivity * lap]],
-            format="csr",
-        )
-
-    def forcing(self) -> np.ndarray:
-        """b over u = (theta, w)."""
-        if not self.has_moisture:
-            return self.source
-        return np.concatenate([self.source, np.zeros_like(self.source)])
 
     def bounds(self, t: float) -> tuple[float, float]:
         """A priori bounds on max|theta| and max|w| at time t; exceeding them means blow-up.
