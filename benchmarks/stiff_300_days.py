@@ -37,15 +37,16 @@ def main():
     ]:
         ds, total = run(extra)
         rows.append((label, ds.attrs["operator_applications"], ds.attrs["solve_wall_time"], total,
-                     float(ds.temperature_error_l2.max()), float(ds.moisture_error_l2.max()), ds.attrs["particles"]))
+                     float(ds.temperature_error_l2.max()), float(ds.moisture_error_l2.max()), ds.attrs["particles"],
+                     ds.attrs["linear_solves"]))
         print(rows[-1], file=sys.stderr, flush=True)
     euler = rows[0]
     lines = [f"# Cylinder, 300 days, spacing R/20 ({euler[6]:,} particles); explicit limit {limit:.4g} s", "",
-             "| method | operator applications | fewer than Euler | solve wall time (s) | run wall time (s) | "
-             "max relative L2 error theta | max relative L2 error w |", "|" + " --- |" * 7]
-    for label, apps, solve, total, e_t, e_w, _ in rows:
-        lines.append(f"| {label} | {apps:,} | {euler[1] / apps:.1f}x | {solve:.1f} | {total:.1f} | {e_t:.3e} | "
-                     f"{e_w:.3e} |")
+             "| method | operator applications | fewer than Euler | LU solves | solve wall time (s) | "
+             "run wall time (s) | max relative L2 error theta | max relative L2 error w |", "|" + " --- |" * 8]
+    for label, apps, solve, total, e_t, e_w, _, solves in rows:
+        lines.append(f"| {label} | {apps:,} | {euler[1] / apps:.1f}x | {solves:,} | {solve:.1f} | {total:.1f} | "
+                     f"{e_t:.3e} | {e_w:.3e} |")
     text = "\n".join(lines) + "\n"
     print(text)
     if len(sys.argv) > 1:

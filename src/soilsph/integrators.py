@@ -39,6 +39,7 @@ class Integrator:
         self.system = system
         self.step = self.default_step() if step is None else step
         self.operator_applications = 0
+        self.linear_solves = 0  # LU solves of the implicit schemes, counted apart
         self.steps = 0
         self.check()
 
@@ -140,9 +141,11 @@ class TRBDF2(Integrator):
         """(I - c A) u = rhs, by blocks."""
         sy = self.system
         theta = lu[0].solve(rhs_t)
+        self.linear_solves += 1
         if rhs_w is None:
             return theta, None
         w = lu[1].solve(rhs_w + c * sy.thermal_moisture_diffusivity * (self._lap @ theta))
+        self.linear_solves += 1
         self.operator_applications += 1
         return theta, w
 
@@ -178,7 +181,6 @@ class TRBDF2(Integrator):
             rw = None if w is None else a1 * mw - a0 * w
             theta, w = self._solve(lu, rt, rw, c)
             self.steps += 1
-            self.operator_applications += 2  # two solves, each at least one sweep over L's pattern
             if chunk_done is not None and (k % 20 == 19 or k == n - 1):
                 state.theta[:] = theta
                 if w is not None:

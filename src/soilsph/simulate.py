@@ -218,6 +218,7 @@ def _dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) 
         "spectral_radius": float(engine.system.spectral_radius()),
         "steps": int(integrator.steps),
         "operator_applications": int(integrator.operator_applications),
+        "linear_solves": int(integrator.linear_solves),
         "particles": int(n),
         "held_particles": int(parts.position.shape[0] - n),
         "spacing_used": float(parts.spacing),
