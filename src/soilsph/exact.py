@@ -20,7 +20,21 @@ from scipy import special, stats
 
 # Below this relative difference between lambda and D_w the difference quotient loses
 # digits; the derivative form is then exact to O(difference^2).
-_EQUAL_DIFFUSIVITIES = 1e-6
+EQUAL_DIFFUSIVITIES = 1e-6
+
+
+def moisture_from_temperature(theta_of, thermal, moisture, cross):
+    """w from the temperature rise of media of other diffusivities (see the module doc).
+
+    ``theta_of(k)`` returns Theta_k (any array: values, or Krylov basis coefficients).
+    Returns D_T / (lambda - D_w) (Theta_lambda - Theta_Dw), or, when the two are equal to
+    EQUAL_DIFFUSIVITIES, D_T dTheta/dk by a central difference (O(eps^2) = 1e-8 relative).
+    """
+    if abs(thermal - moisture) > EQUAL_DIFFUSIVITIES * thermal:
+        return cross / (thermal - moisture) * (theta_of(thermal) - theta_of(moisture))
+    k = 0.5 * (thermal + moisture)
+    eps = 1e-4 * k
+    return cross * (theta_of(k + eps) - theta_of(k - eps)) / (2 * eps)
 
 _GAUSS_NODES, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(160)
 
@@ -104,7 +118,7 @@ def cylinder_moisture_change(r, t, thermal_diffusivity, moisture_diffusivity,
                              thermal_moisture_diffusivity, radius, strength):
     """w(r, t) in an unbounded plane, any lambda, D_w, D_T (lambda = D_w included)."""
     lam, dw, dt_coef = thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity
-    if abs(lam - dw) <= _EQUAL_DIFFUSIVITIES * lam:
+    if abs(lam - dw) <= EQUAL_DIFFUSIVITIES * lam:
         k = 0.5 * (lam + dw)
         rate = _with_unique_radii(lambda rr: strength * _disk_fraction(rr, radius, k, t), r) if t > 0 else 0.0
         return dt_coef * (t * rate - cylinder_temperature_rise(r, t, k, radius, strength)) / k
@@ -163,13 +177,6 @@ def finite_cylinder_temperature_rise(r, t, diffusivity, radius, strength, bounda
 def finite_cylinder_moisture_change(r, t, thermal_diffusivity, moisture_diffusivity,
                                     thermal_moisture_diffusivity, radius, strength, boundary_radius):
     """w(r, t) inside the held disk; the same construction as the unbounded case."""
-    lam, dw, dt_coef = thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity
-    args = (radius, strength, boundary_radius)
-    if abs(lam - dw) <= _EQUAL_DIFFUSIVITIES * lam:
-        k = 0.5 * (lam + dw)
-        eps = 1e-4 * k  # dTheta/dk by a central difference: O(eps^2) = 1e-8 relative
-        return dt_coef * (finite_cylinder_temperature_rise(r, t, k + eps, *args)
-                          - finite_cylinder_temperature_rise(r, t, k - eps, *args)) / (2 * eps)
-    return dt_coef / (lam - dw) * (
-        finite_cylinder_temperature_rise(r, t, lam, *args) - finite_cylinder_temperature_rise(r, t, dw, *args)
-    )
+    return moisture_from_temperature(
+        lambda k: finite_cylinder_temperature_rise(r, t, k, radius, strength, boundary_radius),
+        thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity)

@@ -15,8 +15,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from . import loops
-from .system import LinearSystem, StabilityError
+from . import exact, loops
+from .system import LinearSystem, StabilityError, lanczos
 
 
 @dataclass
@@ -282,52 +282,24 @@ class Krylov(Integrator):
     def default_step(self):
         return np.inf  # no time step: exact in time
 
-    def _lanczos(self, start):
-        """Lanczos on S from ``start``: yields (k, v_k, alpha_k, beta_k) one step at a time."""
-        op = self.system.operator
-        s_half = np.sqrt(op.volume)
-        v_prev = np.zeros_like(start)
-        v = start.copy()
-        u = np.empty_like(start)
-        beta = 0.0
-        k = 0
-        while True:
-            alpha, beta_next = loops.lanczos_step(op.indptr, op.indices, op.weights, op.diagonal, s_half,
-                                                  v, v_prev, beta, u)
-            self.operator_applications += 1
-            beta = beta_next
-            yield k, v, alpha, beta
-            if beta == 0.0:
-                return
-            # rotate the three vectors without allocating: v_prev <- v, v <- u / beta
-            v_prev, v, u = v, u, v_prev
-            v /= beta
-            k += 1
+    @staticmethod
+    def _phi_coefficients(alphas, betas, times):
+        """theta_of(k) -> basis coefficients of t phi1(t k T) e1, one row per output time.
 
-    def _coefficients(self, alphas, betas, times, diffusivities):
-        """Basis coefficients of t phi1(t k T) e1 for each (time, diffusivity)."""
+        T's eigenpairs are computed once and serve every diffusivity asked for.
+        """
         from scipy.linalg import eigh_tridiagonal
 
         mu, q = eigh_tridiagonal(alphas, betas[: len(alphas) - 1])
-        out = {}
-        for k in diffusivities:
-            for t in times:
-                z = t * k * mu
-                # t phi1(z), accurate for small |z| too
-                f = np.where(np.abs(z) > 1e-8, np.expm1(z) / np.where(z == 0, 1, z) * t, t * (1 + z / 2))
-                out[(k, t)] = q @ (f * q[0])
-        return out
+        times = np.asarray(times, dtype=float)[:, None]
 
-    def _moisture_coefficients(self, alphas, betas, times):
-        """Coefficients of D_T / (lambda - D_w) (theta_lambda - theta_Dw), or its limit."""
-        sy = self.system
-        lam, dw, dtc = sy.thermal_diffusivity, sy.moisture_diffusivity, sy.thermal_moisture_diffusivity
-        if abs(lam - dw) > 1e-6 * lam:
-            c = self._coefficients(alphas, betas, times, (lam, dw))
-            return {t: dtc / (lam - dw) * (c[(lam, t)] - c[(dw, t)]) for t in times}
-        eps = 1e-4 * lam  # d/dk by a central difference, O(eps^2) = 1e-8 relative
-        c = self._coefficients(alphas, betas, times, (lam + eps, lam - eps))
-        return {t: dtc * (c[(lam + eps, t)] - c[(lam - eps, t)]) / (2 * eps) for t in times}
+        def theta_of(k):
+            z = times * k * mu
+            # t phi1(z), accurate for small |z| too
+            f = np.where(np.abs(z) > 1e-8, np.expm1(z) / np.where(z == 0, 1, z) * times, times * (1 + z / 2))
+            return (f * q[0]) @ q.T
+
+        return theta_of
 
     def run(self, state, outputs, chunk_done=None):
         sy = self.system
@@ -341,26 +313,27 @@ class Krylov(Integrator):
             yield from ((t, theta_out[k], None if w_out is None else w_out[k]) for k, t in enumerate(outputs))
             return
         start = b / beta0
-        diffs = [sy.thermal_diffusivity] + ([sy.moisture_diffusivity] if sy.has_moisture else [])
 
         def coefficients(alphas, betas):
-            c = self._coefficients(alphas, betas, outputs, diffs)
-            thermal = [c[(sy.thermal_diffusivity, t)] for t in outputs]
+            theta_of = self._phi_coefficients(alphas, betas, outputs)
+            thermal = theta_of(sy.thermal_diffusivity)
             if not sy.has_moisture:
                 return thermal, None
-            mc = self._moisture_coefficients(alphas, betas, outputs)
-            return thermal, [mc[t] for t in outputs]
+            return thermal, exact.moisture_from_temperature(
+                theta_of, sy.thermal_diffusivity, sy.moisture_diffusivity, sy.thermal_moisture_diffusivity)
 
         # Pass 1: grow T until the trailing coefficients are negligible for every output.
         alphas, betas = [], []
         check = 32
-        for k, _, alpha, beta in self._lanczos(start):
+        for k, _, alpha, beta in lanczos(sy.operator, start):
+            self.operator_applications += 1
             alphas.append(alpha)
             betas.append(beta)
             if k + 1 < check and beta != 0.0:
                 continue
             thermal, moist = coefficients(np.array(alphas), np.array(betas))
-            tail = max(np.abs(c[-4:]).max() / max(np.abs(c).max(), 1e-300) for c in thermal + (moist or []))
+            rows = list(thermal) + ([] if moist is None else list(moist))
+            tail = max(np.abs(c[-4:]).max() / max(np.abs(c).max(), 1e-300) for c in rows)
             if tail < self.tolerance or beta == 0.0 or k + 1 >= self.most:
                 break
             check = int(check * 1.25) + 1
@@ -369,7 +342,8 @@ class Krylov(Integrator):
             raise StabilityError(f"Krylov basis did not converge in {self.most} vectors (tail {tail:.2e})")
 
         # Pass 2: rebuild the same basis and sum it, then return to the theta variables.
-        for k, v, _, _ in self._lanczos(start):
+        for k, v, _, _ in lanczos(sy.operator, start):
+            self.operator_applications += 1
             for j in range(n_out):
                 theta_out[j] += (beta0 * thermal[j][k]) * v
                 if moist is not None:

@@ -18,20 +18,36 @@ from . import loops
 from .operator import Operator
 
 
+def lanczos(op: Operator, start: np.ndarray):
+    """Lanczos on S = M^(1/2) L M^(-1/2) from the unit vector ``start``.
+
+    Yields (k, v_k, alpha_k, beta_k) one step at a time, each step one application of L;
+    it keeps three vectors and stops after a zero beta (an invariant subspace).
+    """
+    sqrt_volume = np.sqrt(op.volume)
+    v_prev, v, u = np.zeros_like(start), start.copy(), np.empty_like(start)
+    beta, k = 0.0, 0
+    while True:
+        alpha, beta = loops.lanczos_step(op.indptr, op.indices, op.weights, op.diagonal, sqrt_volume,
+                                         v, v_prev, beta, u)
+        yield k, v, alpha, beta
+        if beta == 0.0:
+            return
+        v_prev, v, u = v, u, v_prev  # rotate without allocating: v <- u / beta
+        v /= beta
+        k += 1
+
+
 def _lanczos_extreme(op: Operator, most: int = 3000, settle: float = 1e-12) -> float:
     n = op.size
     bound = op.gershgorin_bound()
     if n < 2 or bound == 0.0:
         return bound
-    sqrt_volume = np.sqrt(op.volume)
-    v = np.random.default_rng(0).standard_normal(n)
-    v /= np.sqrt(v @ v)
-    v_prev, u = np.zeros(n), np.empty(n)
+    start = np.random.default_rng(0).standard_normal(n)
+    start /= np.sqrt(start @ start)
     alphas, betas = [], []
-    beta, previous = 0.0, 0.0
-    for k in range(min(most, n)):
-        alpha, beta = loops.lanczos_step(op.indptr, op.indices, op.weights, op.diagonal, sqrt_volume,
-                                         v, v_prev, beta, u)
+    previous = 0.0
+    for k, _, alpha, beta in lanczos(op, start):
         alphas.append(alpha)
         betas.append(beta)
         if beta == 0.0 or (k + 1) % 10 == 0:
@@ -40,8 +56,8 @@ def _lanczos_extreme(op: Operator, most: int = 3000, settle: float = 1e-12) -> f
             if beta == 0.0 or abs(ritz - previous) <= settle * ritz:
                 return min(ritz, bound)
             previous = ritz
-        v_prev, v, u = v, u, v_prev
-        v /= beta
+        if k + 1 >= min(most, n):
+            break
     return min(previous, bound)
 
 
