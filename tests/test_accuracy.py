@@ -10,18 +10,21 @@ import pytest
 from soilsph import exact, simulate
 from soilsph.integrators import INTEGRATORS
 from soilsph.kernels import KERNELS
+from soilsph.operator import WEIGHT_PRECISIONS
 
 from conftest import FIVE_DAYS, cylinder, rod
 
 ARRANGEMENTS = ["rectangular", "staggered", "annular"]
+PRECISIONS = sorted(WEIGHT_PRECISIONS)
 
 
 def rod_errors(ds):
     return ds.temperature_error_l2.values
 
 
-def test_paper_rod_is_within_1e_3_at_every_output_time():
-    ds = simulate(rod())
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_paper_rod_is_within_1e_3_at_every_output_time(precision):
+    ds = simulate(rod(particles={"weight_precision": precision}))
     assert ds.attrs["time_step"] == 1e-4
     assert np.all(rod_errors(ds) <= 1e-3), rod_errors(ds)
 
@@ -50,9 +53,11 @@ def unbounded_errors(ds, sc):
     return rel(theta, theta_ex), rel(w, w_ex)
 
 
+@pytest.mark.parametrize("precision", PRECISIONS)
 @pytest.mark.parametrize("arrangement", ARRANGEMENTS)
-def test_cylinder_five_days_every_arrangement(arrangement):
-    sc = cylinder(domain={"radius": 3.0}, particles={"arrangement": arrangement, "spacing": 0.05},
+def test_cylinder_five_days_every_arrangement(arrangement, precision):
+    sc = cylinder(domain={"radius": 3.0},
+                  particles={"arrangement": arrangement, "spacing": 0.05, "weight_precision": precision},
                   time={"end": FIVE_DAYS, "outputs": [FIVE_DAYS], "integrator": "euler", "step": None})
     ds = simulate(sc)
     e_theta, e_w = unbounded_errors(ds, sc)

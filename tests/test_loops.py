@@ -6,7 +6,7 @@ import pytest
 import scipy.sparse as sp
 
 from soilsph import loops, scenes
-from soilsph.operator import assemble, neighbour_pairs
+from soilsph.operator import assemble, csr_from_pairs, neighbour_pairs
 
 from conftest import cylinder
 
@@ -25,9 +25,13 @@ def reference_steps(op, th, w, src, dt, steps):
     return th, w
 
 
+@pytest.mark.parametrize("precision", ["float64", "float32"])
 @pytest.mark.parametrize("steps", [1, 2, 3, 4])
-def test_euler_loops_match_scipy_and_do_not_depend_on_threads(operator, steps):
-    op, n = operator, operator.size
+def test_euler_loops_match_scipy_and_do_not_depend_on_threads(operator, steps, precision):
+    # The scipy reference uses the same stored weights, so the loops must match it to
+    # rounding whatever the storage.
+    op = operator.stored_as(precision)
+    n = op.size
     rng = np.random.default_rng(0)
     th0, w0, src = rng.random(n), rng.random(n), rng.random(n)
     th_ref, w_ref = reference_steps(op, th0, w0, src, 10.0, steps)
@@ -70,7 +74,7 @@ def test_csr_from_pairs_matches_scipy(operator):
     i, j, d = neighbour_pairs(parts.position, 0.3)
     c = np.exp(-d)
     vol = parts.volume
-    indptr, cols, vals, diag = loops.csr_from_pairs(parts.n_inner, i, j, c, vol)
+    indptr, cols, vals, diag = csr_from_pairs(parts.n_inner, i, j, c, vol)
     n = parts.n_inner
     rows = np.concatenate([i, j])
     other = np.concatenate([j, i])

@@ -65,13 +65,33 @@ def test_brookshaw_laplacian_of_a_quadratic_is_close_to_exact(arrangement):
 
 
 @pytest.mark.parametrize("arrangement", PLANE)
-def test_lanczos_spectral_radius_matches_dense_eigenvalues(arrangement):
-    p = geometry.PLANE_ARRANGEMENTS[arrangement](0.1, 0.8, 0.3, 0.3, "volume_fraction")
+@pytest.mark.parametrize("spacing, radius", [(0.1, 0.8), (0.04, 1.0)])
+def test_lanczos_spectral_radius_bounds_dense_eigenvalues_from_above(arrangement, spacing, radius):
+    p = geometry.PLANE_ARRANGEMENTS[arrangement](spacing, radius, 3 * spacing, 0.3, "volume_fraction")
     op = assemble(p, "gaussian", 1.0)
     sys = LinearSystem(op, 1.0, np.zeros(op.size))
     dense = np.linalg.eigvals(op.matrix().toarray())
     assert np.max(np.abs(dense.imag)) < 1e-8
     assert np.max(dense.real) < 1e-12
     rho = np.max(np.abs(dense))
-    assert abs(sys.laplacian_spectral_radius() / rho - 1) < 1e-8
+    # Above the radius (a stable step needs that), by at most the stopping tolerance.
+    assert 0.0 <= sys.laplacian_spectral_radius() / rho - 1 < 1e-3
     assert op.gershgorin_bound() >= rho
+
+
+@pytest.mark.parametrize("arrangement", ["rectangular", "annular"])
+def test_float32_storage_keeps_every_row_sum_and_moves_results_by_rounding_only(arrangement):
+    op = assemble(particles(arrangement, spacing=0.05), "gaussian", 1.0)
+    assert op.stored_as("float64") is op
+    low = op.stored_as("float32")
+    assert low.weights.dtype == np.float32 and low.diagonal.dtype == np.float64
+    np.testing.assert_array_equal(low.indices, op.indices)
+    # Row sums (the operator on a constant) are those assembled, to float64 rounding:
+    # the float32 rounding went into the diagonal.
+    ones = np.ones(op.size)
+    scale = np.abs(op.diagonal).max()
+    np.testing.assert_allclose(low.matrix() @ ones, op.matrix() @ ones, rtol=0, atol=1e-13 * scale)
+    # On a smooth field the two differ by float32 rounding of the weights alone.
+    x = np.cos(np.arange(op.size) / 50.0)
+    diff = np.abs(low.matrix() @ x - op.matrix() @ x).max() / np.abs(op.matrix() @ x).max()
+    assert 1e-10 < diff < 1e-6, diff

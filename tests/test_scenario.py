@@ -58,6 +58,7 @@ def test_rod_rejects_initial_moisture():
     ("particles", "spacing", 0.0, "greater than 0"),
     ("particles", "arrangement", "hexagonal", "rectangular"),
     ("particles", "kernel", "quintic", "gaussian"),
+    ("particles", "weight_precision", "float16", "float64"),
     ("domain", "radius", -5.0, "greater than 0"),
     ("source", "strength", -1.0, "greater than or equal to 0"),
 ])

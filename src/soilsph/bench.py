@@ -1,12 +1,19 @@
 """Performance benchmark of the explicit step: ``python -m soilsph.bench [--sizes 1e4 1e5 1e6]``.
 
 For the paper's cylinder at R/10 (the domain radius grown to reach each particle count),
-it measures in one run: set-up time (arrangement, neighbour search, operator) and the
-spectral bound apart; peak memory per particle; particle-steps per second of the engine's
-fused explicit step with 1 and 2 threads and of the scipy.sparse step a user would write;
-the machine's memory bandwidth (a NumPy triad on 2 threads); the bound on particle-steps
-per second that bandwidth sets for the bytes a step must move, and the engine's ratio to
-it; and whether 1- and 2-thread results are identical to the last bit.
+it measures in one run:
+
+- set-up time (arrangement, neighbour search, operator), the spectral bound apart, and
+  peak memory per particle, each size in its own process so its peak is its own;
+- particle-steps per second of the engine's fused explicit step, with float64 and with
+  float32 pair weights, on 1 and 2 threads, and of the scipy.sparse step a user would
+  write; and whether 1- and 2-thread results are identical to the last bit;
+- the machine's memory bandwidth (a NumPy triad on 2 threads, one per round, the best
+  kept), the bound it sets on
+  particle-steps per second for the bytes a step must move, and the engine's ratio to it.
+
+The step timings are the best of several rounds that visit every size and variant in
+turn, so that a slow spell of a shared machine does not land on one size alone.
 """
 
 from __future__ import annotations
@@ -23,15 +30,9 @@ from pathlib import Path
 import numpy as np
 
 SPACING_RATIO = 10  # R / spacing, the paper's resolution for this project's default scene
-
-
-def _best(fn, repeats):
-    best = math.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
+PRECISIONS = ("float64", "float32")
+SECONDS_PER_TIMING = 0.08  # long enough to swamp timer and thread start-up, short enough to repeat
+LINEAR_TOLERANCE = 1.30  # cost per particle-step may vary by this factor across sizes and count as linear
 
 
 def triad_bandwidth(n: int = 20_000_000, threads: int = 2, repeats: int = 5) -> float:
@@ -50,158 +51,262 @@ def triad_bandwidth(n: int = 20_000_000, threads: int = 2, repeats: int = 5) -> 
         np.add(a[lo:hi], b[lo:hi], out=a[lo:hi])
 
     with ThreadPoolExecutor(threads) as pool:
-        seconds = _best(lambda: list(pool.map(part, bounds)), repeats)
-    return 40.0 * n / seconds
+        best = math.inf
+        for _ in range(repeats):
+            start = time.perf_counter()
+            list(pool.map(part, bounds))
+            best = min(best, time.perf_counter() - start)
+    return 40.0 * n / best
 
 
-def step_bytes(n: int, nnz: int) -> int:
-    """Bytes one coupled explicit step must move: the operator once (8-byte weight and
-    4-byte column per entry, 8-byte row pointer and diagonal per row), the source, both
+def step_bytes(n: int, nnz: int, weight_bytes: int) -> int:
+    """Bytes one coupled explicit step must move: the operator once (a weight and a 4-byte
+    column per entry, an 8-byte row pointer and diagonal per row), the source, both
     fields read and both written."""
-    return nnz * 12 + n * (8 + 8 + 8) + n * 2 * 8 + n * 2 * 8
+    return nnz * (weight_bytes + 4) + n * (8 + 8 + 8) + n * 2 * 8 + n * 2 * 8
 
 
-def _measure(target: int, out):
-    """One size, in its own process (so its peak memory is its own)."""
-    import tracemalloc
-
-    import numba
-
-    from . import loops, scenes
-    from .operator import assemble
+def _scenario(target: int):
     from .scenario import load_scenario
-    from .system import LinearSystem
 
     scene = Path(__file__).resolve().parents[2] / "config" / "scenes" / "cylinder.yaml"
-    base = load_scenario(scene)
-    spacing = base.source.radius / SPACING_RATIO
+    spacing = load_scenario(scene).source.radius / SPACING_RATIO
     radius = spacing * math.sqrt(target / math.pi)
-    sc = load_scenario(scene, [f"particles.spacing={spacing}", f"domain.radius={radius}"])
+    return load_scenario(scene, [f"particles.spacing={spacing}", f"domain.radius={radius}"])
+
+
+def _system(sc, particles, op):
+    from .system import LinearSystem
+
+    m = sc.material
+    return LinearSystem(op, m.thermal_diffusivity, sc.source.strength * particles.source_fraction,
+                        m.moisture_diffusivity, m.thermal_moisture_diffusivity)
+
+
+def _euler(op, system, dt, steps, fields):
+    from . import loops
+
+    loops.euler_coupled(op.indptr, op.indices, op.weights, op.diagonal, system.thermal_diffusivity,
+                        system.moisture_diffusivity, system.thermal_moisture_diffusivity, system.source,
+                        dt, steps, *fields)
+
+
+def _fields(n):
+    return [np.random.default_rng(3).random(n), np.random.default_rng(4).random(n), np.empty(n), np.empty(n)]
+
+
+def _setup(target: int, out) -> None:
+    """Set-up times and peak memory for one size, in its own process."""
+    import tracemalloc
+
+    from . import scenes
+    from .kernels import KERNELS
+    from .operator import assemble, neighbour_pairs
+
+    sc = _scenario(target)
     # Compile every loop on a tiny problem first: compilation is not set-up.
-    tiny = load_scenario(scene, [f"particles.spacing={spacing}", "domain.radius=1.0"])
-    tiny_op = assemble(scenes.build_particles(tiny), "gaussian", 1.0)
-    z = np.zeros(tiny_op.size)
-    loops.euler_coupled(tiny_op.indptr, tiny_op.indices, tiny_op.weights, tiny_op.diagonal, 0.0, 0.0, 0.0, z, 0.0, 1,
-                        z.copy(), z.copy(), z.copy(), z.copy())
+    tiny = _scenario(500)
+    tiny_parts = scenes.build_particles(tiny)
+    tiny_op = assemble(tiny_parts, "gaussian", 1.0)
+    tiny_system = _system(tiny, tiny_parts, tiny_op)
+    tiny_system.explicit_step_limit()
+    _euler(tiny_op, tiny_system, 0.0, 2, _fields(tiny_op.size))
     # NumPy reports its allocations to tracemalloc; the rest (the KD-tree's own nodes) is
     # transient and smaller than the pair arrays it returns.
     tracemalloc.start()
     t0 = time.perf_counter()
     particles = scenes.build_particles(sc)
     t1 = time.perf_counter()
-    from .operator import neighbour_pairs
-    from .kernels import KERNELS
-    reach = KERNELS["gaussian"].support * spacing
-    neighbour_pairs(particles.position, reach)
+    neighbour_pairs(particles.position, KERNELS["gaussian"].support * sc.particles.spacing)
     t2 = time.perf_counter()
     op = assemble(particles, "gaussian", 1.0)  # includes its own neighbour search
     t3 = time.perf_counter()
-    m = sc.material
-    system = LinearSystem(op, m.thermal_diffusivity, sc.source.strength * particles.source_fraction,
-                          m.moisture_diffusivity, m.thermal_moisture_diffusivity)
+    system = _system(sc, particles, op)
     limit = system.explicit_step_limit()
     t4 = time.perf_counter()
-    # Engine memory: set-up and stepping, before the scipy baseline's own copies.
-    n, nnz = op.size, op.nnz
-    dt = 0.5 * limit
-    steps = max(5, int(2e7 // max(nnz, 1)))
-
-    def engine_run(threads):
-        numba.set_num_threads(threads)
-        theta = np.random.default_rng(3).random(n)
-        w = np.random.default_rng(4).random(n)
-        work_t, work_w = np.empty(n), np.empty(n)
-        args = (op.indptr, op.indices, op.weights, op.diagonal, m.thermal_diffusivity, m.moisture_diffusivity,
-                m.thermal_moisture_diffusivity, system.source, dt)
-        seconds = _best(lambda: loops.euler_coupled(*args, steps, theta, w, work_t, work_w), 3) / steps
-        return seconds, theta, w
-
-    one, theta1, w1 = engine_run(1)
-    two, theta2, w2 = engine_run(2)
-    identical = bool(np.array_equal(theta1, theta2) and np.array_equal(w1, w2))
-
-    mat = op.matrix()
-    theta = np.random.default_rng(3).random(n)
-    w = np.random.default_rng(4).random(n)
-
-    def scipy_step():
-        nonlocal theta, w
-        lt = mat @ theta
-        lw = mat @ w
-        theta = theta + dt * (m.thermal_diffusivity * lt + system.source)
-        w = w + dt * (m.thermal_moisture_diffusivity * lt + m.moisture_diffusivity * lw)
-
-    engine_peak = tracemalloc.get_traced_memory()[1]
-    sp_seconds = _best(lambda: [scipy_step() for _ in range(steps)], 3) / steps
+    _euler(op, system, 0.5 * limit, 2, _fields(op.size))
+    peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     out.put({
-        "particles": n, "neighbour_entries": nnz,
+        "target": target, "particles": op.size, "neighbour_entries": op.nnz,
         "setup_arrangement_s": t1 - t0, "setup_neighbours_s": t2 - t1,
-        "setup_operator_s": (t3 - t2), "setup_s": (t1 - t0) + (t3 - t2),
-        "spectral_bound_s": t4 - t3,
-        "engine_1_thread_s": one, "engine_2_threads_s": two, "scipy_s": sp_seconds,
-        "identical_1_vs_2_threads": identical,
-        "peak_bytes_per_particle": engine_peak / n,
-        "step_bytes": step_bytes(n, nnz),
+        "setup_operator_s": (t3 - t2) - (t2 - t1), "setup_s": (t1 - t0) + (t3 - t2),
+        "spectral_bound_s": t4 - t3, "explicit_step_limit_s": limit,
+        "peak_bytes_per_particle": peak / op.size,
     })
 
 
-def measure(sizes, bandwidth):
+def measure_setup(sizes):
     ctx = mp.get_context("spawn")
     rows = []
     for size in sizes:
         q = ctx.Queue()
-        p = ctx.Process(target=_measure, args=(int(size), q))
+        p = ctx.Process(target=_setup, args=(int(size), q))
         p.start()
-        row = q.get()
+        rows.append(q.get())
         p.join()
-        row["bound_particle_steps_per_s"] = bandwidth / (row["step_bytes"] / row["particles"])
-        rows.append(row)
-        print(f"  measured {row['particles']} particles", file=sys.stderr, flush=True)
+        print(f"  set-up measured: {rows[-1]['particles']:,} particles", file=sys.stderr, flush=True)
     return rows
 
 
-def table(rows, bandwidth) -> str:
-    mps = lambda seconds, n: n / seconds / 1e6  # noqa: E731
+def _timing_cases(setup_rows):
+    """Every (size, variant) to time, each a closure running ``steps`` steps."""
+    import numba
+
+    from . import scenes
+    from .operator import assemble
+
+    cases = []
+    for row in setup_rows:
+        sc = _scenario(row["target"])
+        particles = scenes.build_particles(sc)
+        assembled = assemble(particles, "gaussian", 1.0)
+        n = assembled.size
+        assert n == row["particles"], "the arrangement must be the one whose set-up was measured"
+        dt = 0.5 * row["explicit_step_limit_s"]
+        row["variants"] = {}
+        for precision in PRECISIONS:
+            op = assembled.stored_as(precision)
+            system = _system(sc, particles, op)
+            finals = []
+            for threads in (1, 2):
+                numba.set_num_threads(threads)
+                fields = _fields(n)
+                _euler(op, system, dt, 4, fields)
+                finals.append(fields[:2])
+                row["variants"][f"{precision}_{threads}"] = {}
+                fields = _fields(n)
+
+                def run(steps, op=op, system=system, fields=fields, threads=threads):
+                    numba.set_num_threads(threads)
+                    _euler(op, system, dt, steps, fields)
+
+                cases.append((row, f"{precision}_{threads}", run))
+            row[f"identical_{precision}"] = all(np.array_equal(a, b) for a, b in zip(*finals))
+            row[f"step_bytes_{precision}"] = step_bytes(n, op.nnz, op.weights.itemsize)
+        mat = assembled.matrix()
+        system = _system(sc, particles, assembled)
+        state = {"theta": np.random.default_rng(3).random(n), "w": np.random.default_rng(4).random(n)}
+
+        def scipy_run(steps, mat=mat, system=system, state=state, dt=dt):
+            s = system
+            for _ in range(steps):
+                lt = mat @ state["theta"]
+                lw = mat @ state["w"]
+                state["theta"] = state["theta"] + dt * (s.thermal_diffusivity * lt + s.source)
+                state["w"] = state["w"] + dt * (s.thermal_moisture_diffusivity * lt + s.moisture_diffusivity * lw)
+
+        row["variants"]["scipy"] = {}
+        cases.append((row, "scipy", scipy_run))
+    return cases
+
+
+def measure_steps(setup_rows, rounds: int) -> float:
+    """Seconds per step, best over ``rounds`` rounds that each visit every case once, into
+    ``setup_rows``.  Returns the memory bandwidth, bytes/s: the best triad, one per round,
+    so that the bound is as demanding as the best moment of the same run."""
+    cases = _timing_cases(setup_rows)
+    steps = {}
+    for row, name, run in cases:  # calibrate: an even count (buffers swap), about SECONDS_PER_TIMING
+        start = time.perf_counter()
+        run(2)
+        per = (time.perf_counter() - start) / 2
+        steps[id(run)] = max(2, 2 * round(SECONDS_PER_TIMING / per / 2))
+    best = {id(run): math.inf for _, _, run in cases}
+    bandwidth = 0.0
+    for r in range(rounds):
+        bandwidth = max(bandwidth, triad_bandwidth())
+        for _, _, run in cases:
+            k = steps[id(run)]
+            start = time.perf_counter()
+            run(k)
+            best[id(run)] = min(best[id(run)], (time.perf_counter() - start) / k)
+        print(f"  timing round {r + 1}/{rounds}", file=sys.stderr, flush=True)
+    for row, name, run in cases:
+        row["variants"][name] = {"seconds_per_step": best[id(run)], "steps_per_timing": steps[id(run)]}
+    return bandwidth
+
+
+def growth(rows, precision: str) -> float:
+    """Largest over smallest cost per particle-step (2 threads) across the sizes."""
+    per = [r["variants"][f"{precision}_2"]["seconds_per_step"] / r["particles"] for r in rows]
+    return max(per) / min(per)
+
+
+def table(rows, bandwidth, rounds) -> str:
+    def mps(r, name):
+        return r["particles"] / r["variants"][name]["seconds_per_step"] / 1e6
+
     lines = [
         "# soilsph benchmark: the explicit step of the cylinder (R/10, heat and moisture)",
         "",
-        f"Memory bandwidth (NumPy triad a = b + s c, 2 threads, 40 B moved per element): "
-        f"**{bandwidth / 1e9:.1f} GB/s**.  The bound on particle-steps/s is that bandwidth divided by "
-        "the bytes one step must move per particle (the operator once, source, two fields read "
-        "and written).  Engine = the fused numba step (one pass over the operator for both "
-        "fields); scipy = two CSR products and the update, as a user would write it.",
+        "## Set-up and memory",
         "",
-        "| particles | set-up (s): arrangement + neighbours + operator | spectral bound (s) | peak engine memory "
-        "(B/particle, set-up and stepping) | engine 1 thread (M particle-steps/s) | engine 2 threads | scipy.sparse | engine / scipy "
-        "| bound (M/s) | engine / bound | ns per particle-step | 1 vs 2 threads |",
-        "|" + " --- |" * 12,
+        "Set-up is what a run does before its first step: the particle arrangement, the "
+        "neighbour search and the operator's assembly.  The spectral bound (the stable step, "
+        "by Lanczos) follows it and is listed apart.  Peak memory counts every NumPy array "
+        "alive during set-up and two steps (float64 weights).",
+        "",
+        "| particles | neighbour entries per particle | arrangement (s) | neighbour search (s) | "
+        "operator (s) | set-up total (s) | spectral bound (s) | peak memory (B/particle) |",
+        "|" + " --- |" * 8,
     ]
     for r in rows:
         n = r["particles"]
         lines.append(
-            f"| {n:,} | {r['setup_s']:.2f} ({r['setup_arrangement_s']:.2f} + {r['setup_neighbours_s']:.2f} + "
-            f"{r['setup_operator_s'] - r['setup_neighbours_s']:.2f}) | {r['spectral_bound_s']:.2f} | "
-            f"{r['peak_bytes_per_particle']:.0f} | {mps(r['engine_1_thread_s'], n):.1f} | "
-            f"{mps(r['engine_2_threads_s'], n):.1f} | {mps(r['scipy_s'], n):.1f} | "
-            f"{r['scipy_s'] / r['engine_2_threads_s']:.2f} | {r['bound_particle_steps_per_s'] / 1e6:.1f} | "
-            f"{(n / r['engine_2_threads_s']) / r['bound_particle_steps_per_s']:.0%} | "
-            f"{r['engine_2_threads_s'] / n * 1e9:.2f} | "
-            f"{'identical' if r['identical_1_vs_2_threads'] else 'DIFFER'} |")
-    per = [r["engine_2_threads_s"] / r["particles"] for r in rows]
-    lines += ["", f"Cost per particle-step varies by a factor {max(per) / min(per):.2f} from "
-              f"{rows[0]['particles']:,} to {rows[-1]['particles']:,} particles (1.00 = exactly linear)."]
+            f"| {n:,} | {r['neighbour_entries'] / n:.1f} | {r['setup_arrangement_s']:.2f} | "
+            f"{r['setup_neighbours_s']:.2f} | {r['setup_operator_s']:.2f} | {r['setup_s']:.2f} | "
+            f"{r['spectral_bound_s']:.2f} | {r['peak_bytes_per_particle']:.0f} |")
+    lines += [
+        "",
+        "## Speed of one explicit step",
+        "",
+        f"Memory bandwidth (NumPy triad a = b + s c, 2 threads, 40 B moved per element, the "
+        f"best of one per round): **{bandwidth / 1e9:.1f} GB/s**.  The bound on particle-steps/s is that bandwidth "
+        "divided by the bytes one step must move per particle: the operator once, the "
+        "source, both fields read and written.  Engine = the fused numba step (one pass over "
+        "the operator serves both fields), with the pair weights stored as float64 or as "
+        "float32; scipy.sparse = two float64 CSR products and the update, as a user would "
+        "write it.  Speeds are in millions of particle-steps per second, each the best of "
+        f"{rounds} rounds that visit every size and variant in turn.  A ratio above 100 % "
+        "means the operator stayed in cache.",
+        "",
+        "| particles | weights | bytes per particle-step | bound (M/s) | engine, 1 thread (M/s) | "
+        "engine, 2 threads (M/s) | scipy.sparse (M/s) | engine / scipy | engine / bound | "
+        "ns per particle-step | 1 vs 2 threads |",
+        "|" + " --- |" * 11,
+    ]
+    for r in rows:
+        n = r["particles"]
+        scipy_rate = mps(r, "scipy")
+        for precision in PRECISIONS:
+            per_particle = r[f"step_bytes_{precision}"] / n
+            bound = bandwidth / per_particle / 1e6
+            two = mps(r, f"{precision}_2")
+            lines.append(
+                f"| {n:,} | {precision} | {per_particle:.0f} | {bound:.1f} | {mps(r, f'{precision}_1'):.1f} | "
+                f"{two:.1f} | {scipy_rate:.1f} | {two / scipy_rate:.2f} | {two / bound:.0%} | "
+                f"{1e3 / two:.2f} | {'identical' if r[f'identical_{precision}'] else 'DIFFER'} |")
+    lines.append("")
+    for precision in PRECISIONS:
+        g = growth(rows, precision)
+        verdict = "within" if g <= LINEAR_TOLERANCE else "outside"
+        lines.append(
+            f"- {precision} weights: the cost per particle-step (2 threads) varies by a factor "
+            f"{g:.2f} from {rows[0]['particles']:,} to {rows[-1]['particles']:,} particles "
+            f"(1.00 = exactly linear; {verdict} {LINEAR_TOLERANCE:.2f}).")
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m soilsph.bench", description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", nargs="+", type=float, default=[1e4, 1e5, 1e6])
+    ap.add_argument("--rounds", type=int, default=10, help="timing rounds; each case's best counts")
     ap.add_argument("-o", "--output", help="also write the table (Markdown) and the raw numbers (JSON) here")
     args = ap.parse_args(argv)
-    bandwidth = triad_bandwidth()
-    rows = measure(args.sizes, bandwidth)
-    text = table(rows, bandwidth)
+    rows = measure_setup(args.sizes)
+    bandwidth = measure_steps(rows, args.rounds)
+    text = table(rows, bandwidth, args.rounds)
     print(text)
     if args.output:
         out = Path(args.output)

@@ -24,23 +24,48 @@ def apply_laplacian(indptr, indices, weights, diagonal, field, out):
 # values (both seen here, numba 0.68).
 
 
+# Rows are summed with two interleaved accumulators (even and odd entries), then those
+# two: a single chain of dependent additions, not memory, limited the step when the
+# operator was in cache (12-19 % faster in cache, about 5 % at 1e6 particles, measured).
+# The order is fixed by the row alone, so the thread count still cannot change a bit.
+_ONE = np.uint64(1)
+_TWO = np.uint64(2)
+
+
 @nb.njit(inline="always")
 def _row_sum(indptr, indices, weights, diagonal, field, i):
-    acc = diagonal[i] * field[i]
-    for k in range(indptr[i], indptr[i + 1]):
-        acc += weights[k] * field[indices[k]]
-    return acc
+    even = diagonal[i] * field[i]
+    odd = 0.0
+    k, end = indptr[i], indptr[i + 1]
+    while k + _ONE < end:
+        even += weights[k] * field[indices[k]]
+        odd += weights[k + _ONE] * field[indices[k + _ONE]]
+        k += _TWO
+    if k < end:
+        even += weights[k] * field[indices[k]]
+    return even + odd
 
 
 @nb.njit(inline="always")
 def _row_sums(indptr, indices, weights, diagonal, theta, w, i):
-    lt = diagonal[i] * theta[i]
-    lw = diagonal[i] * w[i]
-    for k in range(indptr[i], indptr[i + 1]):
-        col = indices[k]
-        lt += weights[k] * theta[col]
-        lw += weights[k] * w[col]
-    return lt, lw
+    t_even = diagonal[i] * theta[i]
+    w_even = diagonal[i] * w[i]
+    t_odd = 0.0
+    w_odd = 0.0
+    k, end = indptr[i], indptr[i + 1]
+    while k + _ONE < end:
+        c0, c1 = indices[k], indices[k + _ONE]
+        g0, g1 = weights[k], weights[k + _ONE]
+        t_even += g0 * theta[c0]
+        w_even += g0 * w[c0]
+        t_odd += g1 * theta[c1]
+        w_odd += g1 * w[c1]
+        k += _TWO
+    if k < end:
+        c0, g0 = indices[k], weights[k]
+        t_even += g0 * theta[c0]
+        w_even += g0 * w[c0]
+    return t_even + t_odd, w_even + w_odd
 
 
 @nb.njit(parallel=True, cache=True)
@@ -130,6 +155,19 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 
 
 @nb.njit(cache=True)
+def row_totals(indptr, values):
+    """Each row's sum of ``values``, in float64 (zero for an empty row)."""
+    n = indptr.size - 1
+    out = np.zeros(n)
+    for i in range(n):
+        acc = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            acc += values[k]
+        out[i] = acc
+    return out
+
+
+@nb.njit(cache=True)
 def _sort_row(cols, vals, start, stop):
     """Insertion sort of one short row by column (rows hold a few dozen entries)."""
     for a in range(start + 1, stop):
@@ -144,16 +182,13 @@ def _sort_row(cols, vals, start, stop):
 
 
 @nb.njit(cache=True)
-def csr_from_pairs(n_inner, first, second, coefficient, volume):
-    """The operator's CSR arrays from neighbour pairs, in O(pairs).
+def csr_counts(n_inner, first, second, coefficient, volume, indptr, diagonal):
+    """First pass of ``operator.csr_from_pairs``: row pointers and the diagonal, in place.
 
-    Pair (i, j) with coefficient c gives row i the entry V_j c at column j, and row j
-    V_i c at column i; only rows of domain particles (index < n_inner) are kept, and
-    entries in held columns go to the diagonal alone.  Rows are sorted by column, so
-    the result does not depend on the order the pairs came in.
+    Pair (i, j) with coefficient c gives row i an entry at column j, and row j one at
+    column i; only rows of domain particles (index < n_inner) are kept, and entries in
+    held columns go to the diagonal alone.  ``indptr`` and ``diagonal`` come in zeroed.
     """
-    counts = np.zeros(n_inner + 1, dtype=np.int64)
-    diagonal = np.zeros(n_inner)
     for k in range(first.size):
         i, j = first[k], second[k]
         if i < n_inner:
@@ -161,12 +196,17 @@ def csr_from_pairs(n_inner, first, second, coefficient, volume):
         if j < n_inner:
             diagonal[j] -= volume[i] * coefficient[k]
         if i < n_inner and j < n_inner:
-            counts[i + 1] += 1
-            counts[j + 1] += 1
-    indptr = np.cumsum(counts)
+            indptr[i + 1] += 1
+            indptr[j + 1] += 1
+    for r in range(n_inner):
+        indptr[r + 1] += indptr[r]
+
+
+@nb.njit(cache=True)
+def csr_fill(n_inner, first, second, coefficient, volume, indptr, cols, vals):
+    """Second pass: row i gets V_j c at column j, row j gets V_i c at column i.  Rows end
+    sorted by column, so the result does not depend on the order the pairs came in."""
     cursor = indptr[:-1].copy()
-    cols = np.empty(indptr[-1], dtype=np.int32)
-    vals = np.empty(indptr[-1])
     for k in range(first.size):
         i, j = first[k], second[k]
         if i < n_inner and j < n_inner:
@@ -178,4 +218,3 @@ def csr_from_pairs(n_inner, first, second, coefficient, volume):
             cursor[j] += 1
     for r in range(n_inner):
         _sort_row(cols, vals, indptr[r], indptr[r + 1])
-    return indptr, cols, vals, diagonal

@@ -9,6 +9,7 @@ arrays (off-diagonal part) and a diagonal, for the numba loops and for scipy.spa
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +20,8 @@ from . import loops
 from .geometry import Particles
 from .kernels import KERNELS
 
+WEIGHT_PRECISIONS = {"float64": np.float64, "float32": np.float32}
+
 
 @dataclass(frozen=True)
 class Operator:
@@ -26,7 +29,7 @@ class Operator:
     # access (a third of the step's time when measured).
     indptr: np.ndarray  # uint64 (n + 1,)
     indices: np.ndarray  # uint32 (nnz,), column of each off-diagonal entry
-    weights: np.ndarray  # float64 (nnz,), V_j c_ij, 1/m^2
+    weights: np.ndarray  # float64 or float32 (nnz,), V_j c_ij, 1/m^2
     diagonal: np.ndarray  # float64 (n,), -sum over all neighbours (held ones too), 1/m^2
     volume: np.ndarray  # float64 (n,), the rows' particle volumes
 
@@ -46,9 +49,23 @@ class Operator:
 
     def gershgorin_bound(self) -> float:
         """An upper bound on the spectral radius of L, 1/m^2 (Gershgorin, on rows)."""
-        row_sums = np.add.reduceat(self.weights, self.indptr[:-1].astype(np.int64)) if self.nnz else 0.0
-        row_sums = np.where(np.diff(self.indptr) > 0, row_sums, 0.0)
-        return float(np.max(np.abs(self.diagonal) + row_sums))
+        return float(np.max(np.abs(self.diagonal) + loops.row_totals(self.indptr, self.weights)))
+
+    def stored_as(self, precision: str) -> "Operator":
+        """This operator with its pair weights stored in ``precision`` (float64 or float32).
+
+        float32 weights cut the bytes a step streams by about a quarter (the weights are
+        most of them).  Each row's rounding goes into its float64 diagonal, so every row
+        still sums to what was assembled and a constant field stays exactly unchanged;
+        without that, the rounding acts as a small source that grows with run length
+        (4.5e-6 relative after 300 days at R/10, against 2.6e-8 with it).
+        """
+        dtype = WEIGHT_PRECISIONS[precision]
+        if self.weights.dtype == dtype:
+            return self
+        weights = self.weights.astype(dtype)
+        rounding = loops.row_totals(self.indptr, self.weights) - loops.row_totals(self.indptr, weights)
+        return dataclasses.replace(self, weights=weights, diagonal=self.diagonal + rounding)
 
 
 def neighbour_pairs(position: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -60,13 +77,15 @@ def neighbour_pairs(position: np.ndarray, reach: float) -> tuple[np.ndarray, np.
     return i, j, dist
 
 
-def assemble(particles: Particles, kernel: str, smoothing_ratio: float, corrected: bool = False) -> Operator:
+def assemble(particles: Particles, kernel: str, smoothing_ratio: float, corrected: bool = False,
+             precision: str = "float64") -> Operator:
     """Build L for ``particles``.
 
     ``corrected`` rescales each pair by the mean of its two particles' factors that make
     the operator exact for a quadratic field, sum_j V_j c_ij r_ij^2 = 2 dim, which removes
     the bias from the truncated kernel and from irregular spacing while keeping the
-    pair weights symmetric (so heat is conserved).
+    pair weights symmetric (so heat is conserved).  ``precision`` is the pair weights'
+    storage (see ``Operator.stored_as``); they are always computed in float64.
     """
     spec = KERNELS[kernel]
     h = smoothing_ratio * particles.spacing
@@ -82,7 +101,23 @@ def assemble(particles: Particles, kernel: str, smoothing_ratio: float, correcte
         # domain particle's factor alone (i < j, so i is the domain side).
         held = j >= particles.n_inner
         c = c * np.where(held, factor[i], 0.5 * (factor[i] + factor[j]))
-    indptr, indices, weights, diagonal = loops.csr_from_pairs(particles.n_inner, i, j, c, vol)
-    return Operator(indptr=indptr.astype(np.uint64), indices=indices.astype(np.uint32), weights=weights,
-                    diagonal=diagonal,
-                    volume=vol[: particles.n_inner].copy())
+    indptr, indices, weights, diagonal = csr_from_pairs(particles.n_inner, i, j, c, vol)
+    return Operator(indptr=indptr, indices=indices, weights=weights, diagonal=diagonal,
+                    volume=vol[: particles.n_inner].copy()).stored_as(precision)
+
+
+def csr_from_pairs(n_inner: int, first, second, coefficient, volume):
+    """The operator's CSR arrays and diagonal from neighbour pairs, in O(pairs).
+
+    The arrays are allocated here by NumPy, not inside numba, because NumPy asks Linux for
+    transparent huge pages on large arrays: the step streams them with fewer TLB misses and
+    prefetch that is not cut at every 4 KiB page (10 % faster at 1e6 particles when measured).
+    """
+    indptr = np.zeros(n_inner + 1, dtype=np.uint64)
+    diagonal = np.zeros(n_inner)
+    loops.csr_counts(n_inner, first, second, coefficient, volume, indptr, diagonal)
+    nnz = int(indptr[-1])
+    indices = np.empty(nnz, dtype=np.uint32)  # columns < n_inner; 2**32 particles do not fit in memory anyway
+    weights = np.empty(nnz)
+    loops.csr_fill(n_inner, first, second, coefficient, volume, indptr, indices, weights)
+    return indptr, indices, weights, diagonal

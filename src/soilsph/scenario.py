@@ -19,6 +19,7 @@ NonNegativeFloat = Annotated[float, Field(ge=0.0)]
 KernelName = Literal["gaussian", "wendland_c2", "cubic_spline"]
 IntegratorName = Literal["euler", "trbdf2", "rkl2", "krylov"]
 OperatorName = Literal["brookshaw", "corrected"]
+PrecisionName = Literal["float64", "float32"]
 
 #: A source narrower than this many spacings is not resolved by the particles.
 MIN_SPACINGS_PER_SOURCE = 2.0
@@ -85,6 +86,11 @@ class _Particles(_Model):
         "brookshaw",
         description="brookshaw: the paper's equation (6); corrected: (6) renormalised per pair "
         "so that it is exact for quadratic fields",
+    )
+    weight_precision: PrecisionName = Field(
+        "float64",
+        description="storage of the pair weights (computed in float64 either way): float32 "
+        "streams a quarter fewer bytes per step and changes results by about 1e-8 relative",
     )
 
 

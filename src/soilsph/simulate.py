@@ -40,7 +40,8 @@ class Engine:
         start = _time.perf_counter()
         particles = scenes.build_particles(scenario)
         p = scenario.particles
-        op = assemble(particles, p.kernel, p.smoothing_ratio, corrected=p.operator == "corrected")
+        op = assemble(particles, p.kernel, p.smoothing_ratio, corrected=p.operator == "corrected",
+                      precision=p.weight_precision)
         m = scenario.material
         source = scenario.source.strength * particles.source_fraction
         if scenario.has_moisture:

@@ -1,0 +1,24 @@
+"""The benchmark command runs end to end on small sizes and reports what it promises."""
+
+import json
+
+from soilsph import bench
+
+
+def test_bench_writes_a_table_and_raw_numbers(tmp_path, capsys):
+    out = tmp_path / "bench.md"
+    assert bench.main(["--sizes", "1e3", "3e3", "--rounds", "2", "-o", str(out)]) == 0
+    text = out.read_text()
+    assert capsys.readouterr().out.strip() == text.strip()
+    raw = json.loads(out.with_suffix(".json").read_text())
+    assert raw["bandwidth_bytes_per_s"] > 1e8
+    rows = raw["rows"]
+    assert [r["particles"] for r in rows] == sorted(r["particles"] for r in rows)
+    for r in rows:
+        assert r["identical_float64"] and r["identical_float32"]
+        assert r["step_bytes_float32"] < r["step_bytes_float64"]
+        for name in ("float64_1", "float64_2", "float32_1", "float32_2", "scipy"):
+            assert r["variants"][name]["seconds_per_step"] > 0
+        assert f"| {r['particles']:,} | float32 |" in text
+    assert text.count("identical") == 2 * len(rows)
+    assert "cost per particle-step (2 threads) varies by a factor" in text
