@@ -117,9 +117,10 @@ def _setup(target: int, out) -> None:
     t0 = time.perf_counter()
     particles = scenes.build_particles(sc)
     t1 = time.perf_counter()
-    neighbour_pairs(particles.position, KERNELS["gaussian"].support * sc.particles.spacing)
+    pairs = neighbour_pairs(particles.position, KERNELS["gaussian"].support * sc.particles.spacing)
     t2 = time.perf_counter()
-    op = assemble(particles, "gaussian", 1.0)  # includes its own neighbour search
+    op = assemble(particles, "gaussian", 1.0, pairs=pairs)
+    del pairs
     t3 = time.perf_counter()
     system = _system(sc, particles, op)
     limit = system.explicit_step_limit()
@@ -130,7 +131,7 @@ def _setup(target: int, out) -> None:
     out.put({
         "target": target, "particles": op.size, "neighbour_entries": op.nnz,
         "setup_arrangement_s": t1 - t0, "setup_neighbours_s": t2 - t1,
-        "setup_operator_s": (t3 - t2) - (t2 - t1), "setup_s": (t1 - t0) + (t3 - t2),
+        "setup_operator_s": t3 - t2, "setup_s": t3 - t0,
         "spectral_bound_s": t4 - t3, "explicit_step_limit_s": limit,
         "peak_bytes_per_particle": peak / op.size,
     })
@@ -201,10 +202,10 @@ def _timing_cases(setup_rows):
     return cases
 
 
-def measure_steps(setup_rows, rounds: int) -> float:
+def measure_steps(setup_rows, rounds: int) -> list[float]:
     """Seconds per step, best over ``rounds`` rounds that each visit every case once, into
-    ``setup_rows``.  Returns the memory bandwidth, bytes/s: the best triad, one per round,
-    so that the bound is as demanding as the best moment of the same run."""
+    ``setup_rows``.  Returns the memory bandwidth of each round, bytes/s (one triad per
+    round); the best of them sets the bound, as demanding as the best moment of the run."""
     cases = _timing_cases(setup_rows)
     steps = {}
     for row, name, run in cases:  # calibrate: an even count (buffers swap), about SECONDS_PER_TIMING
@@ -213,9 +214,9 @@ def measure_steps(setup_rows, rounds: int) -> float:
         per = (time.perf_counter() - start) / 2
         steps[id(run)] = max(2, 2 * round(SECONDS_PER_TIMING / per / 2))
     best = {id(run): math.inf for _, _, run in cases}
-    bandwidth = 0.0
+    bandwidths = []
     for r in range(rounds):
-        bandwidth = max(bandwidth, triad_bandwidth())
+        bandwidths.append(triad_bandwidth())
         for _, _, run in cases:
             k = steps[id(run)]
             start = time.perf_counter()
@@ -224,7 +225,7 @@ def measure_steps(setup_rows, rounds: int) -> float:
         print(f"  timing round {r + 1}/{rounds}", file=sys.stderr, flush=True)
     for row, name, run in cases:
         row["variants"][name] = {"seconds_per_step": best[id(run)], "steps_per_timing": steps[id(run)]}
-    return bandwidth
+    return bandwidths
 
 
 def growth(rows, precision: str) -> float:
@@ -233,7 +234,9 @@ def growth(rows, precision: str) -> float:
     return max(per) / min(per)
 
 
-def table(rows, bandwidth, rounds) -> str:
+def table(rows, bandwidths) -> str:
+    bandwidth, rounds = max(bandwidths), len(bandwidths)
+
     def mps(r, name):
         return r["particles"] / r["variants"][name]["seconds_per_step"] / 1e6
 
@@ -242,27 +245,30 @@ def table(rows, bandwidth, rounds) -> str:
         "",
         "## Set-up and memory",
         "",
-        "Set-up is what a run does before its first step: the particle arrangement, the "
-        "neighbour search and the operator's assembly.  The spectral bound (the stable step, "
-        "by Lanczos) follows it and is listed apart.  Peak memory counts every NumPy array "
+        "Set-up is what a run does before it can step: the particle arrangement, the "
+        "neighbour search (a KD-tree) and the operator (pair weights and CSR arrays); then "
+        "the spectral bound (the stable step, by Lanczos), listed apart.  Peak memory counts every NumPy array "
         "alive during set-up and two steps (float64 weights).",
         "",
         "| particles | neighbour entries per particle | arrangement (s) | neighbour search (s) | "
-        "operator (s) | set-up total (s) | spectral bound (s) | peak memory (B/particle) |",
-        "|" + " --- |" * 8,
+        "operator (s) | set-up total (s) | spectral bound (s) | set-up and bound (s) | "
+        "peak memory (B/particle) |",
+        "|" + " --- |" * 9,
     ]
     for r in rows:
         n = r["particles"]
         lines.append(
             f"| {n:,} | {r['neighbour_entries'] / n:.1f} | {r['setup_arrangement_s']:.2f} | "
             f"{r['setup_neighbours_s']:.2f} | {r['setup_operator_s']:.2f} | {r['setup_s']:.2f} | "
-            f"{r['spectral_bound_s']:.2f} | {r['peak_bytes_per_particle']:.0f} |")
+            f"{r['spectral_bound_s']:.2f} | {r['setup_s'] + r['spectral_bound_s']:.2f} | "
+            f"{r['peak_bytes_per_particle']:.0f} |")
     lines += [
         "",
         "## Speed of one explicit step",
         "",
         f"Memory bandwidth (NumPy triad a = b + s c, 2 threads, 40 B moved per element, the "
-        f"best of one per round): **{bandwidth / 1e9:.1f} GB/s**.  The bound on particle-steps/s is that bandwidth "
+        f"best of one per round): **{bandwidth / 1e9:.1f} GB/s** (the rounds read "
+        f"{min(bandwidths) / 1e9:.1f} to {bandwidth / 1e9:.1f} GB/s).  The bound on particle-steps/s is that bandwidth "
         "divided by the bytes one step must move per particle: the operator once, the "
         "source, both fields read and written.  Engine = the fused numba step (one pass over "
         "the operator serves both fields), with the pair weights stored as float64 or as "
@@ -305,14 +311,16 @@ def main(argv=None) -> int:
     ap.add_argument("-o", "--output", help="also write the table (Markdown) and the raw numbers (JSON) here")
     args = ap.parse_args(argv)
     rows = measure_setup(args.sizes)
-    bandwidth = measure_steps(rows, args.rounds)
-    text = table(rows, bandwidth, args.rounds)
+    bandwidths = measure_steps(rows, args.rounds)
+    text = table(rows, bandwidths)
     print(text)
     if args.output:
         out = Path(args.output)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text)
-        out.with_suffix(".json").write_text(json.dumps({"bandwidth_bytes_per_s": bandwidth, "rows": rows}, indent=2))
+        out.with_suffix(".json").write_text(json.dumps({"bandwidth_bytes_per_s": max(bandwidths),
+                                                         "bandwidth_per_round_bytes_per_s": bandwidths,
+                                                         "rows": rows}, indent=2))
     return 0
 
 

@@ -78,7 +78,7 @@ def neighbour_pairs(position: np.ndarray, reach: float) -> tuple[np.ndarray, np.
 
 
 def assemble(particles: Particles, kernel: str, smoothing_ratio: float, corrected: bool = False,
-             precision: str = "float64") -> Operator:
+             precision: str = "float64", pairs=None) -> Operator:
     """Build L for ``particles``.
 
     ``corrected`` rescales each pair by the mean of its two particles' factors that make
@@ -86,11 +86,12 @@ def assemble(particles: Particles, kernel: str, smoothing_ratio: float, correcte
     the bias from the truncated kernel and from irregular spacing while keeping the
     pair weights symmetric (so heat is conserved).  ``precision`` is the pair weights'
     storage (see ``Operator.stored_as``); they are always computed in float64.
+    ``pairs`` is ``neighbour_pairs`` at the kernel's reach, when already found.
     """
     spec = KERNELS[kernel]
     h = smoothing_ratio * particles.spacing
     dim = particles.dim
-    i, j, dist = neighbour_pairs(particles.position, spec.support * h)
+    i, j, dist = neighbour_pairs(particles.position, spec.support * h) if pairs is None else pairs
     c = 2.0 * spec.minus_gradient_over_r(dist, h, dim)
     vol = particles.volume
     if corrected:
