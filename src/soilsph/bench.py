@@ -9,8 +9,8 @@ it measures in one run:
   float32 pair weights, on 1 and 2 threads, and of the scipy.sparse step a user would
   write; and whether 1- and 2-thread results are identical to the last bit;
 - the machine's memory bandwidth (a NumPy triad on 2 threads, one per round, the best
-  kept), the bound it sets on
-  particle-steps per second for the bytes a step must move, and the engine's ratio to it.
+  kept), the bound it sets on particle-steps per second for the bytes a step must move,
+  and the engine's ratio to it.
 
 The step timings are the best of several rounds that visit every size and variant in
 turn, so that a slow spell of a shared machine does not land on one size alone.
@@ -206,6 +206,9 @@ def measure_steps(setup_rows, rounds: int) -> list[float]:
     """Seconds per step, best over ``rounds`` rounds that each visit every case once, into
     ``setup_rows``.  Returns the memory bandwidth of each round, bytes/s (one triad per
     round); the best of them sets the bound, as demanding as the best moment of the run."""
+    import numba
+
+    threads_before = numba.get_num_threads()
     cases = _timing_cases(setup_rows)
     steps = {}
     for row, name, run in cases:  # calibrate: an even count (buffers swap), about SECONDS_PER_TIMING
@@ -225,6 +228,7 @@ def measure_steps(setup_rows, rounds: int) -> list[float]:
         print(f"  timing round {r + 1}/{rounds}", file=sys.stderr, flush=True)
     for row, name, run in cases:
         row["variants"][name] = {"seconds_per_step": best[id(run)], "steps_per_timing": steps[id(run)]}
+    numba.set_num_threads(threads_before)
     return bandwidths
 
 
@@ -247,8 +251,8 @@ def table(rows, bandwidths) -> str:
         "",
         "Set-up is what a run does before it can step: the particle arrangement, the "
         "neighbour search (a KD-tree) and the operator (pair weights and CSR arrays); then "
-        "the spectral bound (the stable step, by Lanczos), listed apart.  Peak memory counts every NumPy array "
-        "alive during set-up and two steps (float64 weights).",
+        "the spectral bound (the stable step, by Lanczos), listed apart.  Peak memory "
+        "counts every NumPy array alive during set-up and two steps (float64 weights).",
         "",
         "| particles | neighbour entries per particle | arrangement (s) | neighbour search (s) | "
         "operator (s) | set-up total (s) | spectral bound (s) | set-up and bound (s) | "
@@ -268,14 +272,14 @@ def table(rows, bandwidths) -> str:
         "",
         f"Memory bandwidth (NumPy triad a = b + s c, 2 threads, 40 B moved per element, the "
         f"best of one per round): **{bandwidth / 1e9:.1f} GB/s** (the rounds read "
-        f"{min(bandwidths) / 1e9:.1f} to {bandwidth / 1e9:.1f} GB/s).  The bound on particle-steps/s is that bandwidth "
-        "divided by the bytes one step must move per particle: the operator once, the "
-        "source, both fields read and written.  Engine = the fused numba step (one pass over "
-        "the operator serves both fields), with the pair weights stored as float64 or as "
-        "float32; scipy.sparse = two float64 CSR products and the update, as a user would "
-        "write it.  Speeds are in millions of particle-steps per second, each the best of "
-        f"{rounds} rounds that visit every size and variant in turn.  A ratio above 100 % "
-        "means the operator stayed in cache.",
+        f"{min(bandwidths) / 1e9:.1f} to {bandwidth / 1e9:.1f} GB/s).  The bound on "
+        "particle-steps/s is that bandwidth divided by the bytes one step must move per "
+        "particle: the operator once, the source, both fields read and written.  Engine = "
+        "the fused numba step (one pass over the operator serves both fields), with the "
+        "pair weights stored as float64 or as float32; scipy.sparse = two float64 CSR "
+        "products and the update, as a user would write it.  Speeds are in millions of "
+        f"particle-steps per second, each the best of {rounds} rounds that visit every size "
+        "and variant in turn.  A ratio above 100 % means the operator stayed in cache.",
         "",
         "| particles | weights | bytes per particle-step | bound (M/s) | engine, 1 thread (M/s) | "
         "engine, 2 threads (M/s) | scipy.sparse (M/s) | engine / scipy | engine / bound | "

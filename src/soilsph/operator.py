@@ -54,8 +54,8 @@ class Operator:
     def stored_as(self, precision: str) -> "Operator":
         """This operator with its pair weights stored in ``precision`` (float64 or float32).
 
-        float32 weights cut the bytes a step streams by about a quarter (the weights are
-        most of them).  Each row's rounding goes into its float64 diagonal, so every row
+        float32 weights cut the bytes a step streams by 28 % (358 to 258 per particle on
+        the cylinder at R/10; the weights are most of them).  Each row's rounding goes into its float64 diagonal, so every row
         still sums to what was assembled and a constant field stays exactly unchanged;
         without that, the rounding acts as a small source that grows with run length
         (4.5e-6 relative after 300 days at R/10, against 2.6e-8 with it).

@@ -90,7 +90,7 @@ class _Particles(_Model):
     weight_precision: PrecisionName = Field(
         "float64",
         description="storage of the pair weights (computed in float64 either way): float32 "
-        "streams a quarter fewer bytes per step and changes results by about 1e-8 relative",
+        "streams 28 % fewer bytes per step and moves results by a few 1e-8 relative",
     )
 
 
