@@ -75,22 +75,6 @@ def _scenario(target: int):
     return load_scenario(scene, [f"particles.spacing={spacing}", f"domain.radius={radius}"])
 
 
-def _system(sc, particles, op):
-    from .system import LinearSystem
-
-    m = sc.material
-    return LinearSystem(op, m.thermal_diffusivity, sc.source.strength * particles.source_fraction,
-                        m.moisture_diffusivity, m.thermal_moisture_diffusivity)
-
-
-def _euler(op, system, dt, steps, fields):
-    from . import loops
-
-    loops.euler_coupled(op.indptr, op.indices, op.weights, op.diagonal, system.thermal_diffusivity,
-                        system.moisture_diffusivity, system.thermal_moisture_diffusivity, system.source,
-                        dt, steps, *fields)
-
-
 def _fields(n):
     return [np.random.default_rng(3).random(n), np.random.default_rng(4).random(n), np.empty(n), np.empty(n)]
 
@@ -100,17 +84,19 @@ def _setup(target: int, out) -> None:
     import tracemalloc
 
     from . import scenes
+    from .integrators import euler_steps
     from .kernels import KERNELS
     from .operator import assemble, neighbour_pairs
+    from .simulate import build_system
 
     sc = _scenario(target)
     # Compile every loop on a tiny problem first: compilation is not set-up.
     tiny = _scenario(500)
     tiny_parts = scenes.build_particles(tiny)
     tiny_op = assemble(tiny_parts, "gaussian", 1.0)
-    tiny_system = _system(tiny, tiny_parts, tiny_op)
+    tiny_system = build_system(tiny, tiny_parts, tiny_op)
     tiny_system.explicit_step_limit()
-    _euler(tiny_op, tiny_system, 0.0, 2, _fields(tiny_op.size))
+    euler_steps(tiny_system, 0.0, 2, *_fields(tiny_op.size))
     # NumPy reports its allocations to tracemalloc; the rest (the KD-tree's own nodes) is
     # transient and smaller than the pair arrays it returns.
     tracemalloc.start()
@@ -122,10 +108,10 @@ def _setup(target: int, out) -> None:
     op = assemble(particles, "gaussian", 1.0, pairs=pairs)
     del pairs
     t3 = time.perf_counter()
-    system = _system(sc, particles, op)
+    system = build_system(sc, particles, op)
     limit = system.explicit_step_limit()
     t4 = time.perf_counter()
-    _euler(op, system, 0.5 * limit, 2, _fields(op.size))
+    euler_steps(system, 0.5 * limit, 2, *_fields(op.size))
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     out.put({
@@ -155,7 +141,9 @@ def _timing_cases(setup_rows):
     import numba
 
     from . import scenes
+    from .integrators import euler_steps
     from .operator import assemble
+    from .simulate import build_system
 
     cases = []
     for row in setup_rows:
@@ -168,25 +156,24 @@ def _timing_cases(setup_rows):
         row["variants"] = {}
         for precision in PRECISIONS:
             op = assembled.stored_as(precision)
-            system = _system(sc, particles, op)
+            system = build_system(sc, particles, op)
             finals = []
             for threads in (1, 2):
                 numba.set_num_threads(threads)
                 fields = _fields(n)
-                _euler(op, system, dt, 4, fields)
+                euler_steps(system, dt, 4, *fields)
                 finals.append(fields[:2])
-                row["variants"][f"{precision}_{threads}"] = {}
                 fields = _fields(n)
 
                 def run(steps, op=op, system=system, fields=fields, threads=threads):
                     numba.set_num_threads(threads)
-                    _euler(op, system, dt, steps, fields)
+                    euler_steps(system, dt, steps, *fields)
 
                 cases.append((row, f"{precision}_{threads}", run))
             row[f"identical_{precision}"] = all(np.array_equal(a, b) for a, b in zip(*finals))
             row[f"step_bytes_{precision}"] = step_bytes(n, op.nnz, op.weights.itemsize)
         mat = assembled.matrix()
-        system = _system(sc, particles, assembled)
+        system = build_system(sc, particles, assembled)
         state = {"theta": np.random.default_rng(3).random(n), "w": np.random.default_rng(4).random(n)}
 
         def scipy_run(steps, mat=mat, system=system, state=state, dt=dt):
@@ -197,7 +184,6 @@ def _timing_cases(setup_rows):
                 state["theta"] = state["theta"] + dt * (s.thermal_diffusivity * lt + s.source)
                 state["w"] = state["w"] + dt * (s.thermal_moisture_diffusivity * lt + s.moisture_diffusivity * lw)
 
-        row["variants"]["scipy"] = {}
         cases.append((row, "scipy", scipy_run))
     return cases
 

@@ -168,6 +168,14 @@ def _shade_inadmissible(ax):
         ax.set_ylim(bottom=low)
 
 
+def _key(ax, name, sph_label):
+    """Legend entries for exact lines and SPH markers, then the inadmissible band for w."""
+    ax.plot([], [], "k-", label="exact (lines)")
+    ax.plot([], [], "ko", mfc="none", label=sph_label)
+    if name == "moisture":
+        _shade_inadmissible(ax)
+
+
 # field: (axis label, index in _exact_cylinder's result, error variable, title word)
 _FIELD = {
     "temperature": ("temperature (°C)", 0, "temperature_error_l2", "Temperature"),
@@ -196,11 +204,9 @@ def _profiles(run_nc, output, name, number) -> None:
             line, = ax.plot(dense / d, _exact_cylinder(sc, ds, dense, t)[which], "-")
             ax.plot(centre[::2] / d, values[k, ::2], "o", mfc="none", color=line.get_color(),
                     label=f"t = {t / DAY:g} d  (relative L2 error {float(ds[err_name][k]):.1e})")
-        ax.plot([], [], "k-", label="exact (lines)")
-        ax.plot([], [], "ko", mfc="none", label="SPH ring means (markers)")
         if name == "moisture":
             ax.axhline(sc.initial.moisture, color="0.5", linewidth=0.8, linestyle=":")
-            _shade_inadmissible(ax)
+        _key(ax, name, "SPH ring means (markers)")
         ax.axvline(0.5, color="0.6", linewidth=0.8, linestyle="--")
         ax.text(0.5, ax.get_ylim()[1], " source edge", va="top", fontsize=8, color="0.4")
         ax.set_xlabel("r / d  (distance from the source centre / source diameter)")
@@ -243,10 +249,7 @@ def _histories(run_nc, output, name, number) -> None:
             line, = ax.plot(dense_t / DAY, ex_dense, "-")
             ax.plot(times / DAY, sph, "o", mfc="none", color=line.get_color(),
                     label=f"r/R = {ratio:g}  (max error {err:.1e} of the change)")
-        ax.plot([], [], "k-", label="exact (lines)")
-        ax.plot([], [], "ko", mfc="none", label="SPH, interpolated in r (markers)")
-        if name == "moisture":
-            _shade_inadmissible(ax)
+        _key(ax, name, "SPH, interpolated in r (markers)")
         ax.set_xscale("log")
         ax.set_xlabel("time since the source was switched on (days)")
         ax.set_ylabel(label)

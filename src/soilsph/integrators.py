@@ -61,6 +61,19 @@ class Integrator:
             t = t_out
 
 
+def euler_steps(system: LinearSystem, dt: float, n_steps: int, theta, w, work, work_w) -> None:
+    """n_steps explicit Euler steps in place, through the fused loops (w, work_w: None
+    for a heat-only system)."""
+    op, sy = system.operator, system
+    if sy.has_moisture:
+        loops.euler_coupled(op.indptr, op.indices, op.weights, op.diagonal, sy.thermal_diffusivity,
+                            sy.moisture_diffusivity, sy.thermal_moisture_diffusivity, sy.source,
+                            dt, n_steps, theta, w, work, work_w)
+    else:
+        loops.euler_heat(op.indptr, op.indices, op.weights, op.diagonal, sy.thermal_diffusivity,
+                         sy.source, dt, n_steps, theta, work)
+
+
 class ExplicitEuler(Integrator):
     """The paper's scheme.  Default step 1 / rho(A): every mode then decays without sign flips."""
 
@@ -83,19 +96,13 @@ class ExplicitEuler(Integrator):
 
     def advance(self, state, t0, t1, chunk_done=None):
         n, dt = _segments(t0, t1, self.step)
-        op, sy = self.system.operator, self.system
+        sy = self.system
         work = np.empty_like(state.theta)
         work_w = np.empty_like(state.theta) if sy.has_moisture else None
         done = 0
         while done < n:
             k = min(self.chunk, n - done)
-            if sy.has_moisture:
-                loops.euler_coupled(op.indptr, op.indices, op.weights, op.diagonal, sy.thermal_diffusivity,
-                                    sy.moisture_diffusivity, sy.thermal_moisture_diffusivity, sy.source,
-                                    dt, k, state.theta, state.w, work, work_w)
-            else:
-                loops.euler_heat(op.indptr, op.indices, op.weights, op.diagonal, sy.thermal_diffusivity,
-                                 sy.source, dt, k, state.theta, work)
+            euler_steps(sy, dt, k, state.theta, state.w, work, work_w)
             done += k
             self.steps += k
             self.operator_applications += k

@@ -25,6 +25,17 @@ class InadmissibleMoistureWarning(UserWarning):
     """The volumetric water content left [0, 1]: the linear model is outside its physics."""
 
 
+def build_system(scenario: Rod | Cylinder, particles: Particles, op: Operator) -> LinearSystem:
+    """The scenario's equations (9)-(10) on ``op``: its diffusivities and each particle's
+    share of the source."""
+    m = scenario.material
+    source = scenario.source.strength * particles.source_fraction
+    if scenario.has_moisture:
+        return LinearSystem(op, m.thermal_diffusivity, source, m.moisture_diffusivity,
+                            m.thermal_moisture_diffusivity)
+    return LinearSystem(op, m.thermal_diffusivity, source)
+
+
 @dataclass
 class Engine:
     """Everything built once for a scenario: fixed particles, their operator and system."""
@@ -42,13 +53,7 @@ class Engine:
         p = scenario.particles
         op = assemble(particles, p.kernel, p.smoothing_ratio, corrected=p.operator == "corrected",
                       precision=p.weight_precision)
-        m = scenario.material
-        source = scenario.source.strength * particles.source_fraction
-        if scenario.has_moisture:
-            system = LinearSystem(op, m.thermal_diffusivity, source, m.moisture_diffusivity,
-                                  m.thermal_moisture_diffusivity)
-        else:
-            system = LinearSystem(op, m.thermal_diffusivity, source)
+        system = build_system(scenario, particles, op)
         system.spectral_radius()  # part of set-up: the stability limit comes from it
         return cls(scenario, particles, op, system, _time.perf_counter() - start)
 

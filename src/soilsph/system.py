@@ -59,13 +59,14 @@ def _lanczos_extreme(op: Operator, most: int = 3000, tolerance: float = 1e-3) ->
     for k, _, alpha, beta in lanczos(op, start):
         alphas.append(alpha)
         betas.append(beta)
-        if beta == 0.0 or (k + 1) % 10 == 0 or k + 1 >= min(most, n):
+        last = beta == 0.0 or k + 1 >= min(most, n)
+        if last or (k + 1) % 10 == 0:
             values, vectors = eigh_tridiagonal(np.array(alphas), np.array(betas[:-1]),
                                                select="i", select_range=(0, 0))
             ritz = -float(values[0])
             residual = abs(beta * float(vectors[-1, 0]))
             upper = ritz + residual
-            if beta == 0.0 or residual <= tolerance * ritz or k + 1 >= min(most, n):
+            if last or residual <= tolerance * ritz:
                 break
     return min(upper, bound)
 
