@@ -12,6 +12,8 @@ def test_bench_writes_a_table_and_raw_numbers(tmp_path, capsys):
     assert capsys.readouterr().out.strip() == text.strip()
     raw = json.loads(out.with_suffix(".json").read_text())
     assert raw["bandwidth_bytes_per_s"] > 1e8
+    assert 0 < raw["bandwidth_one_thread_bytes_per_s"]
+    assert len(raw["bandwidth_one_thread_per_round_bytes_per_s"]) == 2
     rows = raw["rows"]
     assert [r["particles"] for r in rows] == sorted(r["particles"] for r in rows)
     for r in rows:
@@ -21,4 +23,6 @@ def test_bench_writes_a_table_and_raw_numbers(tmp_path, capsys):
             assert r["variants"][name]["seconds_per_step"] > 0
         assert f"| {r['particles']:,} | float32 |" in text
     assert text.count("identical") == 2 * len(rows)
+    limits = text.split("## What limits the step")[1]
+    assert sum(line.startswith(f"| {r['particles']:,} |") for r in rows for line in limits.splitlines()) == 2 * len(rows)
     assert "cost per particle-step (2 threads) varies by a factor" in text

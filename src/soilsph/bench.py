@@ -10,7 +10,10 @@ it measures in one run:
   write; and whether 1- and 2-thread results are identical to the last bit;
 - the machine's memory bandwidth (a NumPy triad on 2 threads, one per round, the best
   kept), the bound it sets on particle-steps per second for the bytes a step must move,
-  and the engine's ratio to it.
+  and the engine's ratio to it;
+- the same triad on one thread, against the bytes one thread of the step reads per
+  second: a step that reads far less than one core can stream is limited by its work
+  per byte on that core, not by the shared memory.
 
 The step timings are the best of several rounds that visit every size and variant in
 turn, so that a slow spell of a shared machine does not land on one size alone.
@@ -165,7 +168,7 @@ def _timing_cases(setup_rows):
                 finals.append(fields[:2])
                 fields = _fields(n)
 
-                def run(steps, op=op, system=system, fields=fields, threads=threads):
+                def run(steps, system=system, fields=fields, threads=threads, dt=dt):
                     numba.set_num_threads(threads)
                     euler_steps(system, dt, steps, *fields)
 
@@ -188,10 +191,11 @@ def _timing_cases(setup_rows):
     return cases
 
 
-def measure_steps(setup_rows, rounds: int) -> list[float]:
+def measure_steps(setup_rows, rounds: int) -> dict[int, list[float]]:
     """Seconds per step, best over ``rounds`` rounds that each visit every case once, into
-    ``setup_rows``.  Returns the memory bandwidth of each round, bytes/s (one triad per
-    round); the best of them sets the bound, as demanding as the best moment of the run."""
+    ``setup_rows``.  Returns the memory bandwidth of each round, bytes/s, keyed by thread
+    count (one triad on 2 threads and one on 1 per round); the best sets the bound, as
+    demanding as the best moment of the run."""
     import numba
 
     threads_before = numba.get_num_threads()
@@ -203,9 +207,10 @@ def measure_steps(setup_rows, rounds: int) -> list[float]:
         per = (time.perf_counter() - start) / 2
         steps[id(run)] = max(2, 2 * round(SECONDS_PER_TIMING / per / 2))
     best = {id(run): math.inf for _, _, run in cases}
-    bandwidths = []
+    bandwidths = {2: [], 1: []}
     for r in range(rounds):
-        bandwidths.append(triad_bandwidth())
+        for threads, per_round in bandwidths.items():
+            per_round.append(triad_bandwidth(threads=threads))
         for _, _, run in cases:
             k = steps[id(run)]
             start = time.perf_counter()
@@ -225,7 +230,8 @@ def growth(rows, precision: str) -> float:
 
 
 def table(rows, bandwidths) -> str:
-    bandwidth, rounds = max(bandwidths), len(bandwidths)
+    bandwidth, rounds = max(bandwidths[2]), len(bandwidths[2])
+    one_core = max(bandwidths[1])
 
     def mps(r, name):
         return r["particles"] / r["variants"][name]["seconds_per_step"] / 1e6
@@ -235,14 +241,14 @@ def table(rows, bandwidths) -> str:
         "",
         "## Set-up and memory",
         "",
-        "Set-up is what a run does before it can step: the particle arrangement, the "
+        ("Set-up is what a run does before it can step: the particle arrangement, the "
         "neighbour search (a KD-tree) and the operator (pair weights and CSR arrays); then "
         "the spectral bound (the stable step, by Lanczos), listed apart.  Peak memory "
-        "counts every NumPy array alive during set-up and two steps (float64 weights).",
+        "counts every NumPy array alive during set-up and two steps (float64 weights)."),
         "",
-        "| particles | neighbour entries per particle | arrangement (s) | neighbour search (s) | "
+        ("| particles | neighbour entries per particle | arrangement (s) | neighbour search (s) | "
         "operator (s) | set-up total (s) | spectral bound (s) | set-up and bound (s) | "
-        "peak memory (B/particle) |",
+        "peak memory (B/particle) |"),
         "|" + " --- |" * 9,
     ]
     for r in rows:
@@ -256,20 +262,20 @@ def table(rows, bandwidths) -> str:
         "",
         "## Speed of one explicit step",
         "",
-        f"Memory bandwidth (NumPy triad a = b + s c, 2 threads, 40 B moved per element, the "
+        (f"Memory bandwidth (NumPy triad a = b + s c, 2 threads, 40 B moved per element, the "
         f"best of one per round): **{bandwidth / 1e9:.1f} GB/s** (the rounds read "
-        f"{min(bandwidths) / 1e9:.1f} to {bandwidth / 1e9:.1f} GB/s).  The bound on "
+        f"{min(bandwidths[2]) / 1e9:.1f} to {bandwidth / 1e9:.1f} GB/s).  The bound on "
         "particle-steps/s is that bandwidth divided by the bytes one step must move per "
         "particle: the operator once, the source, both fields read and written.  Engine = "
         "the fused numba step (one pass over the operator serves both fields), with the "
         "pair weights stored as float64 or as float32; scipy.sparse = two float64 CSR "
         "products and the update, as a user would write it.  Speeds are in millions of "
         f"particle-steps per second, each the best of {rounds} rounds that visit every size "
-        "and variant in turn.  A ratio above 100 % means the operator stayed in cache.",
+        "and variant in turn.  A ratio above 100 % means the operator stayed in cache."),
         "",
-        "| particles | weights | bytes per particle-step | bound (M/s) | engine, 1 thread (M/s) | "
+        ("| particles | weights | bytes per particle-step | bound (M/s) | engine, 1 thread (M/s) | "
         "engine, 2 threads (M/s) | scipy.sparse (M/s) | engine / scipy | engine / bound | "
-        "ns per particle-step | 1 vs 2 threads |",
+        "ns per particle-step | 1 vs 2 threads |"),
         "|" + " --- |" * 11,
     ]
     for r in rows:
@@ -291,6 +297,29 @@ def table(rows, bandwidths) -> str:
             f"- {precision} weights: the cost per particle-step (2 threads) varies by a factor "
             f"{g:.2f} from {rows[0]['particles']:,} to {rows[-1]['particles']:,} particles "
             f"(1.00 = exactly linear; {verdict} {LINEAR_TOLERANCE:.2f}).")
+    lines += [
+        "",
+        "## What limits the step",
+        "",
+        (f"The same triad on one thread reads **{one_core / 1e9:.1f} GB/s** (best of {rounds}; "
+        f"the rounds read {min(bandwidths[1]) / 1e9:.1f} to {one_core / 1e9:.1f} GB/s).  "
+        "Below, the bytes a step must move, per second of the engine's step.  Where one "
+        "thread of the step reads far less than one thread of the triad, that core's work "
+        "per byte (a gathered load of both fields and a multiply-add for each neighbour "
+        "entry), not the memory, sets the speed, and two cores cannot draw the bandwidth "
+        "two triad threads do."),
+        "",
+        ("| particles | weights | engine, 1 thread (GB/s) | of the 1-thread triad | "
+        "engine, 2 threads (GB/s) | of the 2-thread triad |"),
+        "|" + " --- |" * 6,
+    ]
+    for r in rows:
+        for precision in PRECISIONS:
+            read = [r[f"step_bytes_{precision}"] / r["variants"][f"{precision}_{t}"]["seconds_per_step"]
+                    for t in (1, 2)]
+            lines.append(
+                f"| {r['particles']:,} | {precision} | {read[0] / 1e9:.1f} | {read[0] / one_core:.0%} | "
+                f"{read[1] / 1e9:.1f} | {read[1] / bandwidth:.0%} |")
     return "\n".join(lines) + "\n"
 
 
@@ -308,8 +337,10 @@ def main(argv=None) -> int:
         out = Path(args.output)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text)
-        out.with_suffix(".json").write_text(json.dumps({"bandwidth_bytes_per_s": max(bandwidths),
-                                                         "bandwidth_per_round_bytes_per_s": bandwidths,
+        out.with_suffix(".json").write_text(json.dumps({"bandwidth_bytes_per_s": max(bandwidths[2]),
+                                                         "bandwidth_per_round_bytes_per_s": bandwidths[2],
+                                                         "bandwidth_one_thread_bytes_per_s": max(bandwidths[1]),
+                                                         "bandwidth_one_thread_per_round_bytes_per_s": bandwidths[1],
                                                          "rows": rows}, indent=2))
     return 0
 

@@ -9,6 +9,31 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
+
+
+@intrinsic
+def _prefetch(typingctx, array, index):
+    """Ask the caches for ``array[index]`` ahead of its use (LLVM's prefetch: a read, kept
+    in every level).  It changes no value and cannot fault; callers keep ``index`` in range
+    all the same, so the address is a real element's."""
+    sig = types.void(array, index)
+
+    def codegen(context, builder, signature, args):
+        arraytype = signature.args[0]
+        arr = context.make_array(arraytype)(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, arraytype, arr, [args[1]],
+                                       wraparound=False, boundscheck=False)
+        byte_ptr = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [byte_ptr, i32, i32, i32]), "llvm.prefetch.p0")
+        builder.call(fn, [builder.bitcast(ptr, byte_ptr), i32(0), i32(3), i32(1)])
+        return context.get_dummy_value()
+
+    return sig, codegen
 
 
 @nb.njit(parallel=True, cache=True, fastmath=False)
@@ -32,11 +57,41 @@ _ONE = np.uint64(1)
 _TWO = np.uint64(2)
 
 
+# Each row first asks for the operator entries _AHEAD entries on (about ten rows), one
+# row's worth: 32 entries, 64-byte lines of 8 float64 weights or 16 column indices (with
+# float32 weights two of the four are repeats, which cost little).  The hardware
+# prefetcher alone left one core reading about half what a one-thread triad streams.
+# On one thread, best of 20 benchmark rounds, three runs before and four after: at 1e5
+# particles 51.6-51.8 -> 51.8-57.0 M particle-steps/s with float64 weights and
+# 50.8-51.9 -> 55.1-58.9 with float32; at 1e6 51.3-52.9 -> 50.1-54.2 and
+# 52.4-53.4 -> 56.7-59.8; at 1e4, where the operator stays in cache, 1-8 % slower.
+# 256 was the best of 64, 128, 256 and 384.  Skipped near the end, so every address
+# is a real element's.
+_AHEAD = np.uint64(256)
+_EIGHT = np.uint64(8)
+_SIXTEEN = np.uint64(16)
+_TWENTY_FOUR = np.uint64(24)
+_SPAN = np.uint64(32)
+
+
+@nb.njit(inline="always")
+def _prefetch_ahead(indices, weights, k):
+    start = k + _AHEAD
+    if start + _SPAN <= np.uint64(weights.size):
+        _prefetch(weights, start)
+        _prefetch(weights, start + _EIGHT)
+        _prefetch(weights, start + _SIXTEEN)
+        _prefetch(weights, start + _TWENTY_FOUR)
+        _prefetch(indices, start)
+        _prefetch(indices, start + _SIXTEEN)
+
+
 @nb.njit(inline="always")
 def _row_sum(indptr, indices, weights, diagonal, field, i):
     even = diagonal[i] * field[i]
     odd = 0.0
     k, end = indptr[i], indptr[i + 1]
+    _prefetch_ahead(indices, weights, k)
     while k + _ONE < end:
         even += weights[k] * field[indices[k]]
         odd += weights[k + _ONE] * field[indices[k + _ONE]]
@@ -53,6 +108,7 @@ def _row_sums(indptr, indices, weights, diagonal, theta, w, i):
     t_odd = 0.0
     w_odd = 0.0
     k, end = indptr[i], indptr[i + 1]
+    _prefetch_ahead(indices, weights, k)
     while k + _ONE < end:
         c0, c1 = indices[k], indices[k + _ONE]
         g0, g1 = weights[k], weights[k + _ONE]
