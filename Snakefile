@@ -39,8 +39,6 @@ def profile_points(wildcards):
     return [f"results/sweeps/cylinder/{atlas.point_name(p)}/result.nc" for p in points]
 
 
-
-
 wildcard_constraints:
     scene="[^/]+",
     sweep="[^/]+",

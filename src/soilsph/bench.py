@@ -78,6 +78,11 @@ def _scenario(target: int):
     return load_scenario(scene, [f"particles.spacing={spacing}", f"domain.radius={radius}"])
 
 
+def _kernel(sc):
+    """The scene's kernel and smoothing ratio, as ``assemble`` takes them."""
+    return sc.particles.kernel, sc.particles.smoothing_ratio
+
+
 def _fields(n):
     return [np.random.default_rng(3).random(n), np.random.default_rng(4).random(n), np.empty(n), np.empty(n)]
 
@@ -88,15 +93,14 @@ def _setup(target: int, out) -> None:
 
     from . import scenes
     from .integrators import euler_steps
-    from .kernels import KERNELS
-    from .operator import assemble, neighbour_pairs
+    from .operator import assemble, neighbour_pairs, reach
     from .simulate import build_system
 
     sc = _scenario(target)
     # Compile every loop on a tiny problem first: compilation is not set-up.
     tiny = _scenario(500)
     tiny_parts = scenes.build_particles(tiny)
-    tiny_op = assemble(tiny_parts, "gaussian", 1.0)
+    tiny_op = assemble(tiny_parts, *_kernel(tiny))
     tiny_system = build_system(tiny, tiny_parts, tiny_op)
     tiny_system.explicit_step_limit()
     euler_steps(tiny_system, 0.0, 2, *_fields(tiny_op.size))
@@ -106,9 +110,9 @@ def _setup(target: int, out) -> None:
     t0 = time.perf_counter()
     particles = scenes.build_particles(sc)
     t1 = time.perf_counter()
-    pairs = neighbour_pairs(particles.position, KERNELS["gaussian"].support * sc.particles.spacing)
+    pairs = neighbour_pairs(particles.position, reach(particles, *_kernel(sc)))
     t2 = time.perf_counter()
-    op = assemble(particles, "gaussian", 1.0, pairs=pairs)
+    op = assemble(particles, *_kernel(sc), pairs=pairs)
     del pairs
     t3 = time.perf_counter()
     system = build_system(sc, particles, op)
@@ -152,7 +156,7 @@ def _timing_cases(setup_rows):
     for row in setup_rows:
         sc = _scenario(row["target"])
         particles = scenes.build_particles(sc)
-        assembled = assemble(particles, "gaussian", 1.0)
+        assembled = assemble(particles, *_kernel(sc))
         n = assembled.size
         assert n == row["particles"], "the arrangement must be the one whose set-up was measured"
         dt = 0.5 * row["explicit_step_limit_s"]

@@ -94,11 +94,11 @@ def _linear_in_strength(ds, sc):
 
 
 def _memory_per_particle(ds, sc):
-    per = float(ds.attrs["peak_memory"]) / int(ds.attrs["particles"])
-    ok = per * int(ds.attrs["particles"]) < 8 * 2**30  # well within the 24 GiB machine
-    return ok and float(ds.temperature_error_l2.max()) < 1e-2, per, (
-        f"{int(ds.attrs['particles']):,} particles, peak {per:.0f} B per particle "
-        f"({float(ds.attrs['peak_memory']) / 2**30:.2f} GiB); theta error {float(ds.temperature_error_l2.max()):.2e}")
+    peak, n = float(ds.attrs["peak_memory"]), int(ds.attrs["particles"])
+    error = float(ds.temperature_error_l2.max())
+    ok = peak < 8 * 2**30  # well within the 24 GiB machine
+    return ok and error < 1e-2, peak / n, (
+        f"{n:,} particles, peak {peak / n:.0f} B per particle ({peak / 2**30:.2f} GiB); theta error {error:.2e}")
 
 
 def _steady_state(ds, sc):

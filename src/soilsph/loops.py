@@ -133,17 +133,16 @@ def euler_heat(indptr, indices, weights, diagonal, diffusivity, source, dt, n_st
     and the field once.
     """
     n = diagonal.size
-    for _ in range(n_steps // 2):
-        for i in nb.prange(n):
-            work[i] = theta[i] + dt * (diffusivity * _row_sum(indptr, indices, weights, diagonal, theta, i)
-                                       + source[i])
-        for i in nb.prange(n):
-            theta[i] = work[i] + dt * (diffusivity * _row_sum(indptr, indices, weights, diagonal, work, i)
-                                       + source[i])
+    for half in range(n_steps):
+        if half % 2 == 0:
+            for i in nb.prange(n):
+                lt = _row_sum(indptr, indices, weights, diagonal, theta, i)
+                work[i] = theta[i] + dt * (diffusivity * lt + source[i])
+        else:
+            for i in nb.prange(n):
+                lt = _row_sum(indptr, indices, weights, diagonal, work, i)
+                theta[i] = work[i] + dt * (diffusivity * lt + source[i])
     if n_steps % 2 == 1:
-        for i in nb.prange(n):
-            work[i] = theta[i] + dt * (diffusivity * _row_sum(indptr, indices, weights, diagonal, theta, i)
-                                       + source[i])
         theta[:] = work
 
 

@@ -51,12 +51,13 @@ class Operator:
         """An upper bound on the spectral radius of L, 1/m^2 (Gershgorin, on rows)."""
         return float(np.max(np.abs(self.diagonal) + loops.row_totals(self.indptr, self.weights)))
 
-    def stored_as(self, precision: str) -> "Operator":
+    def stored_as(self, precision: str) -> Operator:
         """This operator with its pair weights stored in ``precision`` (float64 or float32).
 
         float32 weights cut the bytes a step streams by 28 % (358 to 258 per particle on
-        the cylinder at R/10; the weights are most of them).  Each row's rounding goes into its float64 diagonal, so every row
-        still sums to what was assembled and a constant field stays exactly unchanged;
+        the cylinder at R/10; the weights are most of them).  Each row's rounding goes
+        into its float64 diagonal, so every row still sums to what was assembled and a
+        constant field stays exactly unchanged;
         without that, the rounding acts as a small source that grows with run length
         (4.5e-6 relative after 300 days at R/10, against 2.6e-8 with it).
         """
@@ -77,6 +78,11 @@ def neighbour_pairs(position: np.ndarray, reach: float) -> tuple[np.ndarray, np.
     return i, j, dist
 
 
+def reach(particles: Particles, kernel: str, smoothing_ratio: float) -> float:
+    """Distance within which two particles interact: the kernel's support times h, m."""
+    return KERNELS[kernel].support * smoothing_ratio * particles.spacing
+
+
 def assemble(particles: Particles, kernel: str, smoothing_ratio: float, corrected: bool = False,
              precision: str = "float64", pairs=None) -> Operator:
     """Build L for ``particles``.
@@ -86,12 +92,14 @@ def assemble(particles: Particles, kernel: str, smoothing_ratio: float, correcte
     the bias from the truncated kernel and from irregular spacing while keeping the
     pair weights symmetric (so heat is conserved).  ``precision`` is the pair weights'
     storage (see ``Operator.stored_as``); they are always computed in float64.
-    ``pairs`` is ``neighbour_pairs`` at the kernel's reach, when already found.
+    ``pairs`` is ``neighbour_pairs`` at ``reach``, when already found.
     """
     spec = KERNELS[kernel]
     h = smoothing_ratio * particles.spacing
     dim = particles.dim
-    i, j, dist = neighbour_pairs(particles.position, spec.support * h) if pairs is None else pairs
+    if pairs is None:
+        pairs = neighbour_pairs(particles.position, reach(particles, kernel, smoothing_ratio))
+    i, j, dist = pairs
     c = 2.0 * spec.minus_gradient_over_r(dist, h, dim)
     vol = particles.volume
     if corrected:
