@@ -62,6 +62,7 @@ rule run_scene:
         "config/scenes/{scene}.yaml",
     output:
         "results/runs/{scene}.nc",
+    threads: 2
     conda:
         "config/envs/soilsph.yaml"
     log:
@@ -69,7 +70,7 @@ rule run_scene:
     benchmark:
         "results/benchmarks/run_{scene}.tsv"
     shell:
-        "soilsph run {input} -o {output} 2> {log}"
+        "soilsph run {input} -o {output} --threads {threads} 2> {log}"
 
 
 rule arrangement:
@@ -80,6 +81,7 @@ rule arrangement:
     params:
         spacing=CFG.arrangement_figures.spacing,
         radius=CFG.arrangement_figures.domain_radius,
+    threads: 1
     conda:
         "config/envs/soilsph.yaml"
     log:
@@ -96,6 +98,7 @@ rule figure_arrangement:
         png=report("results/figures/fig{number}_{arrangement}.png", caption="config/report/arrangement.rst",
                    category="Paper figures"),
         pdf="results/figures/fig{number}_{arrangement}.pdf",
+    threads: 1
     conda:
         "config/envs/soilsph.yaml"
     log:
@@ -110,6 +113,7 @@ rule figure_rod:
     output:
         png=report("results/figures/fig05_rod.png", caption="config/report/rod.rst", category="Paper figures"),
         pdf="results/figures/fig05_rod.pdf",
+    threads: 1
     conda:
         "config/envs/soilsph.yaml"
     log:
@@ -127,6 +131,7 @@ rule figure_cylinder:
         pdf="results/figures/fig{number}_{what}.pdf",
     wildcard_constraints:
         number="07|08|09|10",
+    threads: 1
     conda:
         "config/envs/soilsph.yaml"
     log:
@@ -143,7 +148,7 @@ rule sweep_point:
     params:
         fixed=lambda w: SWEEPS[w.sweep].get("fixed", {}),
         atlas=CFG.atlas,
-    threads: 1  # one thread per job, so wall times compare
+    threads: 1  # one thread per job: wall times compare, and two points run at once
     resources:
         mem_mb=4000,
         runtime=30,
@@ -154,7 +159,7 @@ rule sweep_point:
     benchmark:
         "results/benchmarks/sweeps/{sweep}/{point}.tsv"
     shell:
-        "NUMBA_NUM_THREADS={threads} soilsph sweep-run config/config.yaml --atlas {params.atlas} "
+        "soilsph sweep-run config/config.yaml --atlas {params.atlas} --threads {threads} "
         "{wildcards.sweep} '{wildcards.point}' -o {output} 2> {log}"
 
 
@@ -167,6 +172,7 @@ rule gather_sweep:
         md="results/accuracy/{sweep}.md",
     params:
         atlas=CFG.atlas,
+    threads: 1
     conda:
         "config/envs/soilsph.yaml"
     log:
@@ -185,6 +191,7 @@ rule figure_atlas:
         pdf="results/figures/atlas_{sweep}_{kind}.pdf",
     wildcard_constraints:
         kind="work_precision|convergence",
+    threads: 1
     conda:
         "config/envs/soilsph.yaml"
     log:
@@ -200,6 +207,7 @@ rule figure_error_profiles:
         png=report("results/figures/atlas_cylinder_error_profiles.png", caption="config/report/atlas.rst",
                    category="Accuracy atlas"),
         pdf="results/figures/atlas_cylinder_error_profiles.pdf",
+    threads: 1
     conda:
         "config/envs/soilsph.yaml"
     log:
@@ -211,6 +219,7 @@ rule figure_error_profiles:
 rule stability_report:
     output:
         report("results/stability/report.md", caption="config/report/stability.rst", category="Stability"),
+    threads: 1  # many small cases: it runs beside the sweep points instead of holding both cores
     conda:
         "config/envs/soilsph.yaml"
     log:
@@ -218,4 +227,4 @@ rule stability_report:
     benchmark:
         "results/benchmarks/stability_report.tsv"
     shell:
-        "python -m soilsph.catalogue {output} 2> {log}"
+        "python -m soilsph.catalogue {output} --threads {threads} 2> {log}"

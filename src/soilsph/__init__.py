@@ -2,6 +2,8 @@
 
 __version__ = "0.1.0"
 
+from . import threads  # noqa: E402,F401  (first: how idle threads wait is fixed when they start)
+
 from .io import read, write  # noqa: E402
 from .scenario import ScenarioError, load_scenario, parse_scenario  # noqa: E402
 from .simulate import simulate  # noqa: E402

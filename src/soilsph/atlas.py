@@ -75,12 +75,12 @@ def overrides(scene_path, sweep: dict, point: dict) -> list[str]:
     return sets
 
 
-def run_point(scene_path, sweep: dict, point: dict, output) -> None:
+def run_point(scene_path, sweep: dict, point: dict, output, threads: int | None = None) -> None:
     """Run one sweep point and write its full result (all particles) to ``output``."""
     from .simulate import simulate
 
     sc = load_scenario(scene_path, overrides(scene_path, sweep, point))
-    ds = simulate(sc)
+    ds = simulate(sc, threads_requested=threads)
     ds.attrs["sweep_point"] = point_name(point)
     write(ds, output)
 

@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import exact, scenes
+from . import exact, scenes, threads
 from .scenario import Cylinder, ScenarioError, parse_scenario
 from .simulate import Engine, simulate
 from .system import StabilityError
@@ -169,7 +169,7 @@ class Outcome:
     wall: float
 
 
-def run_case(case: Case) -> Outcome:
+def run_case(case: Case, threads: int | None = None) -> Outcome:
     import tracemalloc
 
     start = time.perf_counter()
@@ -181,7 +181,7 @@ def run_case(case: Case) -> Outcome:
             warnings.simplefilter("ignore")
             if case.heavy:  # NumPy's allocations are traced: the engine's arrays, at their peak
                 tracemalloc.start()
-            ds = simulate(sc)
+            ds = simulate(sc, threads_requested=threads)
             if case.heavy:
                 ds.attrs["peak_memory"] = tracemalloc.get_traced_memory()[1]
                 tracemalloc.stop()
@@ -208,15 +208,24 @@ def report(outcomes: list[Outcome]) -> str:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m soilsph.catalogue", description=__doc__.splitlines()[0])
+    parser.add_argument("output", nargs="?", help="Markdown report to write (default: print it)")
+    parser.add_argument("--threads", metavar="N", help="threads for the engine's loops (see soilsph run --threads)")
+    args = parser.parse_args(argv)
+    try:
+        threads.requested(args.threads)  # a bad count is refused before the first case
+    except threads.ThreadsError as err:
+        parser.error(str(err))
     outcomes = []
     for c in cases():
-        outcomes.append(run_case(c))
+        outcomes.append(run_case(c, args.threads))
         print(f"case {c.number}: {c.title}: {outcomes[-1].outcome}", file=sys.stderr, flush=True)
     text = report(outcomes)
-    if argv:
-        Path(argv[0]).parent.mkdir(parents=True, exist_ok=True)
-        Path(argv[0]).write_text(text)
+    if args.output:
+        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.output).write_text(text)
     else:
         print(text)
     return 0 if all(o.passed for o in outcomes) else 1

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from .scenario import ScenarioError, json_schema, load_scenario
 from .system import StabilityError
+from .threads import ThreadsError
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
@@ -28,7 +29,7 @@ def _run(args) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("always")
         warnings.showwarning = lambda msg, cat, *a, **k: print(f"soilsph: warning: {msg}", file=sys.stderr)
-        ds = simulate(scenario, progress=not args.quiet)
+        ds = simulate(scenario, progress=not args.quiet, threads_requested=args.threads)
     write(ds, out)
     if not args.quiet:
         errs = ", ".join(f"{v.split('_')[0]} {ds[v].values.max():.3g}" for v in ds.data_vars if v.endswith("_error_l2"))
@@ -59,7 +60,7 @@ def _sweep_run(args) -> int:
     cfg = load_config(args.config, args.atlas)
     sweep = cfg.sweeps[args.sweep].model_dump()
     scene = Path(args.config).parent / "scenes" / f"{sweep['base']}.yaml"
-    run_point(scene, sweep, parse_point(sweep, args.point), args.output)
+    run_point(scene, sweep, parse_point(sweep, args.point), args.output, args.threads)
     return 0
 
 
@@ -108,6 +109,10 @@ def parser() -> argparse.ArgumentParser:
     srun.add_argument("-o", "--output", required=True)
     srun.set_defaults(func=_sweep_run)
     srun.add_argument("--atlas", help="which sweep set of the config (default: the config's 'atlas')")
+    for p_ in (run, srun):
+        p_.add_argument("--threads", metavar="N",
+                        help="threads for the engine's loops (default: SOILSPH_THREADS, OMP_NUM_THREADS, "
+                             "else every CPU this process may use; one thread for small problems)")
     sgat = sub.add_parser("sweep-gather", help="gather a sweep's runs into one dataset and a table")
     sgat.add_argument("config")
     sgat.add_argument("sweep")
@@ -131,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except ScenarioError as err:
+    except (ScenarioError, ThreadsError) as err:
         print(f"soilsph: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except StabilityError as err:

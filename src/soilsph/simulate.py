@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from . import __version__, loops, scenes
+from . import __version__, loops, scenes, threads
 from .geometry import Particles
 from .integrators import INTEGRATORS, Integrator, State
 from .operator import Operator, assemble
@@ -45,17 +45,22 @@ class Engine:
     operator: Operator
     system: LinearSystem
     setup_wall_time: float
+    threads: int  # what the parallel loops run on (see soilsph.threads)
 
     @classmethod
-    def build(cls, scenario: Rod | Cylinder) -> "Engine":
+    def build(cls, scenario: Rod | Cylinder, threads_requested: int | None = None) -> "Engine":
+        """``threads_requested``: None follows the environment (``threads.requested``)."""
+        count = threads.requested(threads_requested)
         start = _time.perf_counter()
         particles = scenes.build_particles(scenario)
         p = scenario.particles
         op = assemble(particles, p.kernel, p.smoothing_ratio, corrected=p.operator == "corrected",
                       precision=p.weight_precision)
         system = build_system(scenario, particles, op)
-        system.spectral_radius()  # part of set-up: the stability limit comes from it
-        return cls(scenario, particles, op, system, _time.perf_counter() - start)
+        count = threads.for_entries(op.nnz, count)
+        with threads.using(count):
+            system.spectral_radius()  # part of set-up: the stability limit comes from it
+        return cls(scenario, particles, op, system, _time.perf_counter() - start, count)
 
     def integrator(self) -> Integrator:
         t = self.scenario.time
@@ -105,9 +110,19 @@ class _Guard:
         self.last_t = t
 
 
-def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | None = None) -> xr.Dataset:
-    """Run ``scenario`` and return its results as a labelled Dataset (see README: outputs)."""
-    engine = engine or Engine.build(scenario)
+def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | None = None,
+             threads_requested: int | None = None) -> xr.Dataset:
+    """Run ``scenario`` and return its results as a labelled Dataset (see README: outputs).
+
+    ``threads_requested`` caps the threads (None: the environment's, see soilsph.threads);
+    the results are the same to the last bit whatever it is.
+    """
+    engine = engine or Engine.build(scenario, threads_requested)
+    with threads.using(engine.threads):
+        return _simulate(scenario, progress, engine)
+
+
+def _simulate(scenario: Rod | Cylinder, progress: bool, engine: Engine) -> xr.Dataset:
     integrator = engine.integrator()  # refuses an unstable step before any work
     n = engine.particles.n_inner
     _warm_up(engine)
@@ -229,6 +244,7 @@ def _dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) 
         "held_particles": int(parts.position.shape[0] - n),
         "spacing_used": float(parts.spacing),
         "neighbour_entries": int(engine.operator.nnz),
+        "threads": int(engine.threads),
         "setup_wall_time": float(engine.setup_wall_time),
         "solve_wall_time": float(solve_wall_time),
         "error_region": where,
