@@ -5,8 +5,8 @@
 import pandas as pd
 from snakemake.utils import Paramspace
 
-from soilsph import atlas
-from soilsph.pipeline import validate_config
+from soilsph.workflow import sweeps
+from soilsph.workflow.config import validate_config
 
 
 configfile: "config/config.yaml"
@@ -15,7 +15,7 @@ configfile: "config/config.yaml"
 CFG = validate_config(config)
 SWEEPS = {name: sweep.model_dump() for name, sweep in CFG.sweeps.items()}
 SPACES = {
-    name: Paramspace(pd.DataFrame(atlas.points(sweep)), filename_params="*", filename_sep="/")
+    name: Paramspace(pd.DataFrame(sweeps.points(sweep)), filename_params="*", filename_sep="/")
     for name, sweep in SWEEPS.items()
 }
 ARRANGEMENT_FIGURE = {"rectangular": "02", "staggered": "03", "annular": "04"}
@@ -34,9 +34,9 @@ def sweep_points(sweep):
 
 def profile_points(wildcards):
     """The cylinder sweep's runs at the paper's resolution (R/10), one per arrangement and rule."""
-    points = [p for p in atlas.points(SWEEPS["cylinder"])
+    points = [p for p in sweeps.points(SWEEPS["cylinder"])
               if p.get("spacing_ratio") == 10 and p.get("operator", "brookshaw") == "brookshaw"]
-    return [f"results/sweeps/cylinder/{atlas.point_name(p)}/result.nc" for p in points]
+    return [f"results/sweeps/cylinder/{sweeps.point_name(p)}/result.nc" for p in points]
 
 
 wildcard_constraints:
@@ -227,4 +227,4 @@ rule stability_report:
     benchmark:
         "results/benchmarks/stability_report.tsv"
     shell:
-        "python -m soilsph.catalogue {output} --threads {threads} 2> {log}"
+        "python -m soilsph.workflow.stability {output} --threads {threads} 2> {log}"

@@ -1,4 +1,4 @@
-# The pipeline's settings, validated by soilsph.pipeline.PipelineConfig (a typo fails).
+# The pipeline's settings, validated by soilsph.workflow.config.PipelineConfig (a typo fails).
 # Scene files live in config/scenes/<name>.yaml.
 
 scenes: [rod, cylinder]          # run as they are into results/runs/<name>.nc
@@ -10,7 +10,7 @@ arrangement_figures:             # figures 2-4: the cylinder scene's particles, 
   spacing: 0.1                   # m (R/5), so every particle is visible
   domain_radius: 1.0             # m
 
-stability_report: true           # results/stability/report.md from soilsph.catalogue
+stability_report: true           # results/stability/report.md from soilsph.workflow.stability
 
 # Which sweep set runs: `snakemake --cores 2 --config atlas=full` for the large one.
 atlas: small

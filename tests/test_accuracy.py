@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from soilsph import exact, simulate
-from soilsph.integrators import INTEGRATORS
-from soilsph.kernels import KERNELS
-from soilsph.operator import WEIGHT_PRECISIONS
+from soilsph.engine.integrators import INTEGRATORS
+from soilsph.engine.kernels import KERNELS
+from soilsph.engine.operator import WEIGHT_PRECISIONS
 
 from conftest import FIVE_DAYS, cylinder, rod
 

@@ -1,8 +1,12 @@
 """The benchmark command runs end to end on small sizes and reports what it promises."""
 
 import json
+import sys
 
-from soilsph import bench
+from conftest import ROOT
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import bench  # noqa: E402  (a script of the repository, not of the package)
 
 
 def test_bench_writes_a_table_and_raw_numbers(tmp_path, capsys):

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from soilsph import geometry
+from soilsph.engine import geometry
 
 PLANE = ["rectangular", "staggered", "annular"]
 RULES = ["volume_fraction", "centre"]

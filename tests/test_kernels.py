@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from soilsph.kernels import KERNELS
+from soilsph.engine.kernels import KERNELS
 
 
 @pytest.mark.parametrize("name", sorted(KERNELS))

@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from soilsph import loops, scenes
-from soilsph.operator import assemble, csr_from_pairs, neighbour_pairs
+from soilsph import scenes
+from soilsph.engine import loops
+from soilsph.engine.operator import assemble, csr_from_pairs, neighbour_pairs
 
 from conftest import cylinder
 

@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from soilsph import geometry
-from soilsph.kernels import KERNELS
-from soilsph.operator import assemble
-from soilsph.system import LinearSystem
+from soilsph.engine import geometry
+from soilsph.engine.kernels import KERNELS
+from soilsph.engine.operator import assemble
+from soilsph.engine.system import LinearSystem
 
 PLANE = ["rectangular", "staggered", "annular"]
 

@@ -5,10 +5,11 @@ import warnings
 import numpy as np
 import pytest
 
-from soilsph import StabilityError, catalogue, simulate, write
-from soilsph.integrators import ExplicitEuler
+from soilsph import StabilityError, simulate, write
+from soilsph.engine.integrators import ExplicitEuler
 from soilsph.scenario import parse_scenario
 from soilsph.simulate import Engine, InadmissibleMoistureWarning
+from soilsph.workflow import stability as catalogue
 
 CASES = catalogue.cases()
 PARAMS = [pytest.param(c, id=f"{c.number}-{c.title}", marks=[pytest.mark.slow] if c.heavy else []) for c in CASES]

@@ -13,7 +13,7 @@ import warnings
 from pathlib import Path
 
 from .scenario import ScenarioError, json_schema, load_scenario
-from .system import StabilityError
+from .engine.system import StabilityError
 from .threads import ThreadsError
 
 EXIT_BAD_INPUT = 2
@@ -47,15 +47,15 @@ def _particles(args) -> int:
 
 
 def _figure(args) -> int:
-    from .figures import FIGURES
+    from .workflow.figures import FIGURES
 
     FIGURES[args.name](*args.inputs, output=args.output)
     return 0
 
 
 def _sweep_run(args) -> int:
-    from .atlas import parse_point, run_point
-    from .pipeline import load_config
+    from .workflow.sweeps import parse_point, run_point
+    from .workflow.config import load_config
 
     cfg = load_config(args.config, args.atlas)
     sweep = cfg.sweeps[args.sweep].model_dump()
@@ -65,8 +65,8 @@ def _sweep_run(args) -> int:
 
 
 def _sweep_gather(args) -> int:
-    from .atlas import write_gathered
-    from .pipeline import load_config
+    from .workflow.sweeps import write_gathered
+    from .workflow.config import load_config
 
     sweep = load_config(args.config, args.atlas).sweeps[args.sweep].model_dump()
     write_gathered(args.inputs, {**sweep, "name": args.sweep}, args.nc, args.csv, args.md)

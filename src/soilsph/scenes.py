@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import exact, geometry
-from .kernels import KERNELS
+from . import exact
+from .engine import geometry
+from .engine.kernels import KERNELS
 from .scenario import Cylinder, Rod
 
 #: The rod's error is reported within one source width of its centre (|x| <= 2a: the

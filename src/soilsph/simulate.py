@@ -12,12 +12,13 @@ from dataclasses import dataclass
 import numpy as np
 import xarray as xr
 
-from . import __version__, loops, scenes, threads
-from .geometry import Particles
-from .integrators import INTEGRATORS, Integrator, State
-from .operator import Operator, assemble
+from . import __version__, scenes, threads
+from .engine import loops
+from .engine.geometry import Particles
+from .engine.integrators import INTEGRATORS, Integrator, State
+from .engine.operator import Operator, assemble
+from .engine.system import LinearSystem, StabilityError
 from .scenario import Cylinder, Rod
-from .system import LinearSystem, StabilityError
 from .variables import attrs, dims
 
 

@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .io import read, write
-from .scenario import load_scenario
+from ..io import read, write
+from ..scenario import load_scenario
 
 #: Sweep parameter -> scenario field it overrides.
 PARAMETERS = {
@@ -77,7 +77,7 @@ def overrides(scene_path, sweep: dict, point: dict) -> list[str]:
 
 def run_point(scene_path, sweep: dict, point: dict, output, threads: int | None = None) -> None:
     """Run one sweep point and write its full result (all particles) to ``output``."""
-    from .simulate import simulate
+    from ..simulate import simulate
 
     sc = load_scenario(scene_path, overrides(scene_path, sweep, point))
     ds = simulate(sc, threads_requested=threads)

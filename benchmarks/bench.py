@@ -1,4 +1,4 @@
-"""Performance benchmark of the explicit step: ``python -m soilsph.bench [--sizes 1e4 1e5 1e6]``.
+"""Performance benchmark of the explicit step: ``python benchmarks/bench.py [--sizes 1e4 1e5 1e6]``.
 
 For the paper's cylinder at R/10 (the domain radius grown to reach each particle count),
 it measures in one run:
@@ -70,9 +70,9 @@ def step_bytes(n: int, nnz: int, weight_bytes: int) -> int:
 
 
 def _scenario(target: int):
-    from .scenario import load_scenario
+    from soilsph.scenario import load_scenario
 
-    scene = Path(__file__).resolve().parents[2] / "config" / "scenes" / "cylinder.yaml"
+    scene = Path(__file__).resolve().parents[1] / "config" / "scenes" / "cylinder.yaml"
     spacing = load_scenario(scene).source.radius / SPACING_RATIO
     radius = spacing * math.sqrt(target / math.pi)
     return load_scenario(scene, [f"particles.spacing={spacing}", f"domain.radius={radius}"])
@@ -91,10 +91,10 @@ def _setup(target: int, out) -> None:
     """Set-up times and peak memory for one size, in its own process."""
     import tracemalloc
 
-    from . import scenes
-    from .integrators import euler_steps
-    from .operator import assemble, neighbour_pairs, reach
-    from .simulate import build_system
+    from soilsph import scenes
+    from soilsph.engine.integrators import euler_steps
+    from soilsph.engine.operator import assemble, neighbour_pairs, reach
+    from soilsph.simulate import build_system
 
     sc = _scenario(target)
     # Compile every loop on a tiny problem first: compilation is not set-up.
@@ -147,10 +147,10 @@ def _timing_cases(setup_rows):
     """Every (size, variant) to time, each a closure running ``steps`` steps."""
     import numba
 
-    from . import scenes
-    from .integrators import euler_steps
-    from .operator import assemble
-    from .simulate import build_system
+    from soilsph import scenes
+    from soilsph.engine.integrators import euler_steps
+    from soilsph.engine.operator import assemble
+    from soilsph.simulate import build_system
 
     cases = []
     for row in setup_rows:
@@ -328,7 +328,7 @@ def table(rows, bandwidths) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m soilsph.bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python benchmarks/bench.py", description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", nargs="+", type=float, default=[1e4, 1e5, 1e6])
     ap.add_argument("--rounds", type=int, default=10, help="timing rounds; each case's best counts")
     ap.add_argument("-o", "--output", help="also write the table (Markdown) and the raw numbers (JSON) here")

@@ -8,8 +8,8 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from .atlas import PARAMETERS
-from .scenario import ScenarioError
+from ..scenario import ScenarioError
+from .sweeps import PARAMETERS
 
 SweepParameter = Literal[tuple(PARAMETERS)]  # type: ignore[valid-type]
 

@@ -17,9 +17,9 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle, Rectangle, Wedge  # noqa: E402
 
-from . import exact  # noqa: E402
-from .io import read  # noqa: E402
-from .scenario import scenario_from_json  # noqa: E402
+from .. import exact  # noqa: E402
+from ..io import read  # noqa: E402
+from ..scenario import scenario_from_json  # noqa: E402
 
 STYLE = Path(__file__).with_name("soilsph.mplstyle")
 DAY = 86400.0
@@ -316,7 +316,7 @@ def work_precision(gathered_nc, output) -> None:
 
 def convergence(gathered_nc, output) -> None:
     """Error against spacing, with each method's observed order in the legend."""
-    from .atlas import observed_order
+    from .sweeps import observed_order
 
     ds = read(gathered_nc)
     sc = scenario_from_json(ds.attrs["base_scenario"])

@@ -3,7 +3,7 @@
 The tests run every case and the pipeline writes the same rows as a stability report
 (method, step, outcome, error against the exact solution):
 
-    python -m soilsph.catalogue results/stability/report.md
+    python -m soilsph.workflow.stability results/stability/report.md
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ from typing import Callable
 
 import numpy as np
 
-from . import exact, scenes, threads
-from .scenario import Cylinder, ScenarioError, parse_scenario
-from .simulate import Engine, simulate
-from .system import StabilityError
+from .. import exact, scenes, threads
+from ..engine.system import StabilityError
+from ..scenario import Cylinder, ScenarioError, parse_scenario
+from ..simulate import Engine, simulate
 
 DAY = 86400.0
 
@@ -195,7 +195,7 @@ def run_case(case: Case, threads: int | None = None) -> Outcome:
 
 def report(outcomes: list[Outcome]) -> str:
     lines = ["# Stability catalogue", "",
-             "Each row is one case of `soilsph.catalogue`; `expected` is what must happen.", "",
+             "Each row is one case of `soilsph.workflow.stability`; `expected` is what must happen.", "",
              "| # | case | step (s) | expected | outcome | error vs exact | pass | note |",
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for o in outcomes:
@@ -210,7 +210,7 @@ def report(outcomes: list[Outcome]) -> str:
 def main(argv=None) -> int:
     import argparse
 
-    parser = argparse.ArgumentParser(prog="python -m soilsph.catalogue", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m soilsph.workflow.stability", description=__doc__.splitlines()[0])
     parser.add_argument("output", nargs="?", help="Markdown report to write (default: print it)")
     parser.add_argument("--threads", metavar="N", help="threads for the engine's loops (see soilsph run --threads)")
     args = parser.parse_args(argv)

@@ -15,7 +15,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from . import exact, loops
+from .. import exact
+from . import loops
 from .system import LinearSystem, StabilityError, lanczos
 
 
