@@ -74,7 +74,7 @@ def test_csr_from_pairs_matches_scipy(operator):
     i, j, d = neighbour_pairs(parts.position, 0.3)
     c = np.exp(-d)
     vol = parts.volume
-    indptr, cols, vals, diag = csr_from_pairs(parts.n_inner, i, j, c, vol)
+    indptr, cols, vals, diag = csr_from_pairs(parts.n_inner, i, j, c, vol, *parts.carriers())
     n = parts.n_inner
     rows = np.concatenate([i, j])
     other = np.concatenate([j, i])

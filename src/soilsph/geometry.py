@@ -20,13 +20,28 @@ _EDGE_TOL = 1e-9
 class Particles:
     position: np.ndarray  # (n, dim), m
     volume: np.ndarray  # (n,), m^dim
-    source_fraction: np.ndarray  # (n_inner,), share of phi each domain particle receives
-    n_inner: int  # particles [0, n_inner) are the domain; the rest are held
+    source_fraction: np.ndarray  # (n_inner,) or (sources, n_inner): share of each source's strength
+    n_inner: int  # particles [0, n_inner) are the domain; the rest are held or images
     spacing: float  # the spacing actually used, m (annular rounds it, see annular())
+    # Beyond the domain, particle n_inner + m carries sign[m] times the value of domain
+    # particle carrier[m] (a mirror image), or is held at zero where carrier[m] < 0.
+    # None: all held.
+    carrier: np.ndarray | None = None  # int64 (n - n_inner,)
+    sign: np.ndarray | None = None  # float64 (n - n_inner,)
 
     @property
     def dim(self) -> int:
         return self.position.shape[1]
+
+    @property
+    def n_beyond(self) -> int:
+        return self.position.shape[0] - self.n_inner
+
+    def carriers(self) -> tuple[np.ndarray, np.ndarray]:
+        """(carrier, sign) of every particle beyond the domain (see the fields)."""
+        if self.carrier is None:
+            return np.full(self.n_beyond, -1, dtype=np.int64), np.ones(self.n_beyond)
+        return self.carrier, self.sign
 
     @property
     def radius(self) -> np.ndarray:
@@ -155,3 +170,53 @@ def annular(spacing, radius, far_depth, source_radius, rule) -> Particles:
 
 
 PLANE_ARRANGEMENTS = {"rectangular": rectangular, "staggered": staggered, "annular": annular}
+
+
+# -- a rectangle whose edges are mirrors ----------------------------------------------------
+
+
+def mirrored_rectangle(spacing: float, half_width: float, depth: float, reach: float,
+                       edge_signs: dict[str, float], sources, rule: str) -> Particles:
+    """A square lattice filling -half_width <= x <= half_width, -depth <= y <= 0 by whole cells.
+
+    Each edge is a mirror: a particle within ``reach`` of it has an image beyond it that
+    carries its value times the edge's sign (-1: the edge is held at the initial state;
+    +1: no flux), and one in each corner it is near.  The images continue the lattice,
+    so the edge lies exactly on the declared line.  ``edge_signs`` has keys top, bottom,
+    left, right; ``sources`` is a sequence of (x, y, radius); ``source_fraction`` then
+    has one row per source.
+    """
+    nx, ny = round(2 * half_width / spacing), round(depth / spacing)
+    x = -half_width + (np.arange(nx) + 0.5) * spacing
+    y = -depth + (np.arange(ny) + 0.5) * spacing
+    gx, gy = np.meshgrid(x, y, indexing="xy")
+    pos = np.column_stack([gx.ravel(), gy.ravel()])
+    n = len(pos)
+    # Mirrors per axis: (edge coordinate, sign, which side the soil is on).
+    axes = [[(-half_width, edge_signs["left"]), (half_width, edge_signs["right"])],
+            [(-depth, edge_signs["bottom"]), (0.0, edge_signs["top"])]]
+    images, carrier, sign = [], [], []
+    index = np.arange(n)
+    for ax in (0, 1):
+        for edge, s in axes[ax]:
+            near = np.abs(pos[:, ax] - edge) < reach
+            img = pos[near].copy()
+            img[:, ax] = 2 * edge - img[:, ax]
+            images.append(img)
+            carrier.append(index[near])
+            sign.append(np.full(near.sum(), s))
+    for edge_x, sx in axes[0]:  # corners: both reflections
+        for edge_y, sy in axes[1]:
+            near = (np.abs(pos[:, 0] - edge_x) < reach) & (np.abs(pos[:, 1] - edge_y) < reach)
+            img = np.column_stack([2 * edge_x - pos[near, 0], 2 * edge_y - pos[near, 1]])
+            images.append(img)
+            carrier.append(index[near])
+            sign.append(np.full(near.sum(), sx * sy))
+    all_pos = np.concatenate([pos] + images)
+    volume = np.full(len(all_pos), spacing**2)
+    frac = np.array([
+        _centre_rule(np.hypot(pos[:, 0] - sx, pos[:, 1] - sy), sr) if rule == "centre"
+        else _square_disk_fraction(pos - np.array([sx, sy]), spacing, sr)
+        for sx, sy, sr in sources]).reshape(len(sources), n)
+    return Particles(all_pos, volume, frac, n, spacing, np.concatenate(carrier).astype(np.int64),
+                     np.concatenate(sign))

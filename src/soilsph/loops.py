@@ -238,12 +238,15 @@ def _sort_row(cols, vals, start, stop):
 
 
 @nb.njit(cache=True)
-def csr_counts(n_inner, first, second, coefficient, volume, indptr, diagonal):
+def csr_counts(n_inner, first, second, coefficient, volume, carrier, sign, indptr, diagonal):
     """First pass of ``operator.csr_from_pairs``: row pointers and the diagonal, in place.
 
-    Pair (i, j) with coefficient c gives row i an entry at column j, and row j one at
-    column i; only rows of domain particles (index < n_inner) are kept, and entries in
-    held columns go to the diagonal alone.  ``indptr`` and ``diagonal`` come in zeroed.
+    Pair (i, j) with coefficient c gives row i an entry at the column of j, and row j one
+    at column i; only rows of domain particles (index < n_inner) are kept.  A particle
+    beyond the domain (index n_inner + m) carries ``sign[m]`` times the value of domain
+    particle ``carrier[m]`` (a mirror image), or zero where ``carrier[m] < 0`` (the held
+    layer, whose entries go to the diagonal alone); an image of the row's own particle
+    lands on the diagonal too.  ``indptr`` and ``diagonal`` come in zeroed.
     """
     for k in range(first.size):
         i, j = first[k], second[k]
@@ -254,14 +257,21 @@ def csr_counts(n_inner, first, second, coefficient, volume, indptr, diagonal):
         if i < n_inner and j < n_inner:
             indptr[i + 1] += 1
             indptr[j + 1] += 1
+        elif i < n_inner:
+            col = carrier[j - n_inner]
+            if col == i:
+                diagonal[i] += sign[j - n_inner] * volume[j] * coefficient[k]
+            elif col >= 0:
+                indptr[i + 1] += 1
     for r in range(n_inner):
         indptr[r + 1] += indptr[r]
 
 
 @nb.njit(cache=True)
-def csr_fill(n_inner, first, second, coefficient, volume, indptr, cols, vals):
-    """Second pass: row i gets V_j c at column j, row j gets V_i c at column i.  Rows end
-    sorted by column, so the result does not depend on the order the pairs came in."""
+def csr_fill(n_inner, first, second, coefficient, volume, carrier, sign, indptr, cols, vals):
+    """Second pass: row i gets V_j c at the column of j, row j gets V_i c at column i (an
+    image's entry carries its sign).  Rows end sorted by column, so the result does not
+    depend on the order the pairs came in."""
     cursor = indptr[:-1].copy()
     for k in range(first.size):
         i, j = first[k], second[k]
@@ -272,5 +282,30 @@ def csr_fill(n_inner, first, second, coefficient, volume, indptr, cols, vals):
             cols[cursor[j]] = i
             vals[cursor[j]] = volume[i] * coefficient[k]
             cursor[j] += 1
+        elif i < n_inner:
+            col = carrier[j - n_inner]
+            if col >= 0 and col != i:
+                cols[cursor[i]] = col
+                vals[cursor[i]] = sign[j - n_inner] * volume[j] * coefficient[k]
+                cursor[i] += 1
     for r in range(n_inner):
         _sort_row(cols, vals, indptr[r], indptr[r + 1])
+
+
+@nb.njit(cache=True)
+def csr_merge(indptr, cols, vals):
+    """Sum the entries of a row that share a column (a particle and its image both within
+    reach), in place; returns the new row pointers and the number of entries kept."""
+    out_ptr = np.zeros_like(indptr)
+    w = 0
+    for r in range(indptr.size - 1):
+        start = w
+        for k in range(indptr[r], indptr[r + 1]):
+            if w > start and cols[w - 1] == cols[k]:
+                vals[w - 1] += vals[k]
+            else:
+                cols[w] = cols[k]
+                vals[w] = vals[k]
+                w += 1
+        out_ptr[r + 1] = w
+    return out_ptr, w

@@ -102,21 +102,30 @@ def assemble(particles: Particles, kernel: str, smoothing_ratio: float, correcte
     i, j, dist = pairs
     c = 2.0 * spec.minus_gradient_over_r(dist, h, dim)
     vol = particles.volume
+    carrier, sign = particles.carriers()
     if corrected:
         second_moment = np.bincount(i, vol[j] * c * dist**2, minlength=vol.size)
         second_moment += np.bincount(j, vol[i] * c * dist**2, minlength=vol.size)
         factor = 2.0 * dim / second_moment
         # Held particles far out lack part of their support; a pair with one uses the
-        # domain particle's factor alone (i < j, so i is the domain side).
-        held = j >= particles.n_inner
-        c = c * np.where(held, factor[i], 0.5 * (factor[i] + factor[j]))
-    indptr, indices, weights, diagonal = csr_from_pairs(particles.n_inner, i, j, c, vol)
+        # domain particle's factor alone (i < j, so i is the domain side).  An image
+        # stands for its carrier, whose factor it takes, so the operator stays symmetric.
+        n = particles.n_inner
+        beyond = j >= n
+        partner = j.copy()
+        partner[beyond] = carrier[j[beyond] - n]
+        held = partner < 0
+        c = c * np.where(held, factor[i], 0.5 * (factor[i] + factor[np.where(held, i, partner)]))
+    indptr, indices, weights, diagonal = csr_from_pairs(particles.n_inner, i, j, c, vol, carrier, sign)
     return Operator(indptr=indptr, indices=indices, weights=weights, diagonal=diagonal,
                     volume=vol[: particles.n_inner].copy()).stored_as(precision)
 
 
-def csr_from_pairs(n_inner: int, first, second, coefficient, volume):
+def csr_from_pairs(n_inner: int, first, second, coefficient, volume, carrier, sign):
     """The operator's CSR arrays and diagonal from neighbour pairs, in O(pairs).
+
+    ``carrier`` and ``sign`` say what the particles beyond the domain stand for (see
+    ``geometry.Particles``): images fold into their carriers' columns.
 
     The arrays are allocated here by NumPy, not inside numba, because NumPy asks Linux for
     transparent huge pages on large arrays: the step streams them with fewer TLB misses and
@@ -124,9 +133,12 @@ def csr_from_pairs(n_inner: int, first, second, coefficient, volume):
     """
     indptr = np.zeros(n_inner + 1, dtype=np.uint64)
     diagonal = np.zeros(n_inner)
-    loops.csr_counts(n_inner, first, second, coefficient, volume, indptr, diagonal)
+    loops.csr_counts(n_inner, first, second, coefficient, volume, carrier, sign, indptr, diagonal)
     nnz = int(indptr[-1])
     indices = np.empty(nnz, dtype=np.uint32)  # columns < n_inner; 2**32 particles do not fit in memory anyway
     weights = np.empty(nnz)
-    loops.csr_fill(n_inner, first, second, coefficient, volume, indptr, indices, weights)
+    loops.csr_fill(n_inner, first, second, coefficient, volume, carrier, sign, indptr, indices, weights)
+    if np.any(carrier >= 0):  # a particle and its image can share a row's column
+        indptr, kept = loops.csr_merge(indptr, indices, weights)
+        indices, weights = indices[:kept].copy(), weights[:kept].copy()
     return indptr, indices, weights, diagonal
