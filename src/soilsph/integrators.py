@@ -53,10 +53,21 @@ class Integrator:
         raise NotImplementedError
 
     def run(self, state: State, outputs, chunk_done=None):
-        """Yield (t, theta, w) at each output time, advancing ``state`` from rest at t = 0."""
+        """Yield (t, theta, w) at each output time, advancing ``state`` from rest at t = 0.
+
+        A changing source is advanced piece by piece, so every step lands on its change
+        points and no step straddles one.
+        """
         t = 0.0
+        forcing = self.system.forcing
+        if forcing is not None:
+            forcing.rate(0.0, self.system.source)
         for t_out in outputs:
-            self.advance(state, t, t_out, chunk_done)
+            cuts = [t] + ([] if forcing is None else list(forcing.change_points(t, t_out))) + [t_out]
+            for a, b in zip(cuts[:-1], cuts[1:]):
+                if forcing is not None:
+                    forcing.rate(a, self.system.source)
+                self.advance(state, a, b, chunk_done)
             yield t_out, state.theta, state.w
             t = t_out
 
@@ -309,25 +320,55 @@ class Krylov(Integrator):
         return theta_of
 
     def run(self, state, outputs, chunk_done=None):
+        """A changing source by superposition: each source's response to a unit step, from
+        its own basis, shifted to each of its jumps, so the cost does not grow per change."""
         sy = self.system
-        s_half = np.sqrt(sy.operator.volume)
-        b = s_half * sy.source
-        beta0 = float(np.sqrt(b @ b))
         n_out = len(outputs)
-        theta_out = np.zeros((n_out, b.size))
-        w_out = np.zeros((n_out, b.size)) if sy.has_moisture else None
-        if beta0 == 0.0:  # no source: nothing changes
-            yield from ((t, theta_out[k], None if w_out is None else w_out[k]) for k, t in enumerate(outputs))
+        theta_out = np.zeros((n_out, sy.source.size))
+        w_out = np.zeros((n_out, sy.source.size)) if sy.has_moisture else None
+        if sy.forcing is None:
+            drives = [(sy.source, np.zeros(1), np.ones(1))]
+        else:
+            drives = [(p, *s.jumps(outputs[-1])) for p, s in zip(sy.forcing.patterns, sy.forcing.schedules)]
+        for pattern, times, jumps in drives:
+            self._add_response(pattern, times, jumps, outputs, theta_out, w_out)
+        s_half = np.sqrt(sy.operator.volume)
+        for k, t in enumerate(outputs):
+            theta_out[k] /= s_half
+            if w_out is not None:
+                w_out[k] /= s_half
+            yield t, theta_out[k], None if w_out is None else w_out[k]
+
+    def _add_response(self, pattern, times, jumps, outputs, theta_out, w_out):
+        """Add sum_j jumps[j] U(t - times[j]) to every output, U the response to ``pattern``
+        switched on at 0, in the symmetric variables (times M^(1/2))."""
+        sy = self.system
+        b = np.sqrt(sy.operator.volume) * pattern
+        beta0 = float(np.sqrt(b @ b))
+        if beta0 == 0.0 or len(times) == 0:  # no source: nothing changes
             return
         start = b / beta0
+        outputs = np.asarray(outputs, dtype=float)
+        shifts = np.unique(np.concatenate([outputs - t0 for t0 in times]))
+        shifts = shifts[shifts > 0]
+        where = {float(d): i for i, d in enumerate(shifts)}
+
+        def combined(per_shift):
+            """Rows per output: sum over jumps of the coefficients at t_out - t_jump."""
+            rows = np.zeros((outputs.size, per_shift.shape[1]))
+            for o, t_out in enumerate(outputs):
+                for t0, jump in zip(times, jumps):
+                    if t_out > t0:
+                        rows[o] += jump * per_shift[where[float(t_out - t0)]]
+            return rows
 
         def coefficients(alphas, betas):
-            theta_of = self._phi_coefficients(alphas, betas, outputs)
-            thermal = theta_of(sy.thermal_diffusivity)
+            theta_of = self._phi_coefficients(alphas, betas, shifts)
+            thermal = combined(theta_of(sy.thermal_diffusivity))
             if not sy.has_moisture:
                 return thermal, None
-            return thermal, exact.moisture_from_temperature(
-                theta_of, sy.thermal_diffusivity, sy.moisture_diffusivity, sy.thermal_moisture_diffusivity)
+            return thermal, combined(exact.moisture_from_temperature(
+                theta_of, sy.thermal_diffusivity, sy.moisture_diffusivity, sy.thermal_moisture_diffusivity))
 
         # Pass 1: grow T until the trailing coefficients are negligible for every output.
         alphas, betas = [], []
@@ -348,21 +389,16 @@ class Krylov(Integrator):
         if n_basis >= self.most and tail >= self.tolerance:
             raise StabilityError(f"Krylov basis did not converge in {self.most} vectors (tail {tail:.2e})")
 
-        # Pass 2: rebuild the same basis and sum it, then return to the theta variables.
+        # Pass 2: rebuild the same basis and sum it.
         for k, v, _, _ in lanczos(sy.operator, start):
             self.operator_applications += 1
-            for j in range(n_out):
+            for j in range(outputs.size):
                 theta_out[j] += (beta0 * thermal[j][k]) * v
                 if moist is not None:
                     w_out[j] += (beta0 * moist[j][k]) * v
             if k + 1 == n_basis:
                 break
-        self.steps = n_basis
-        for k, t in enumerate(outputs):
-            theta_out[k] /= s_half
-            if w_out is not None:
-                w_out[k] /= s_half
-            yield t, theta_out[k], None if w_out is None else w_out[k]
+        self.steps += n_basis
 
 
 INTEGRATORS: dict[str, type[Integrator]] = {

@@ -16,6 +16,7 @@ from scipy.linalg import eigh_tridiagonal
 
 from . import loops
 from .operator import Operator
+from .schedule import Schedule
 
 
 def lanczos(op: Operator, start: np.ndarray):
@@ -75,13 +76,38 @@ class StabilityError(RuntimeError):
     """A step the scheme cannot take stably, or a run that went wrong."""
 
 
+@dataclass(frozen=True)
+class Forcing:
+    """A source term that changes in time: sum_k q_k(t) pattern_k, each q_k piecewise
+    constant.  ``patterns[k]`` is source k's share at each domain particle (K/s per K/s)."""
+
+    patterns: np.ndarray  # (sources, n)
+    schedules: tuple[Schedule, ...]
+
+    def rate(self, t: float, out: np.ndarray) -> np.ndarray:
+        """The source term on the piece that starts at t, K/s, into ``out``."""
+        out[:] = 0.0
+        for pattern, schedule in zip(self.patterns, self.schedules):
+            out += schedule.at(t) * pattern
+        return out
+
+    def change_points(self, after: float, before: float) -> np.ndarray:
+        """Every time in (after, before) at which some strength changes, in order."""
+        return np.unique(np.concatenate([s.change_points(after, before) for s in self.schedules]))
+
+    def largest_rate(self) -> float:
+        """An upper bound on every particle's source term, K/s."""
+        return float(sum(np.max(p, initial=0.0) * s.largest for p, s in zip(self.patterns, self.schedules)))
+
+
 @dataclass
 class LinearSystem:
     operator: Operator
     thermal_diffusivity: float
-    source: np.ndarray  # phi * source_fraction, K/s, per domain particle
+    source: np.ndarray  # the source term, K/s, per domain particle (with a forcing: its current piece)
     moisture_diffusivity: float | None = None
     thermal_moisture_diffusivity: float | None = None
+    forcing: Forcing | None = None  # None: ``source`` holds for all time
     _rho_l: float | None = field(default=None, repr=False)
 
     @property
@@ -118,7 +144,8 @@ class LinearSystem:
         theta obeys a maximum principle: 0 <= theta <= phi_max t.  By Duhamel,
         |w| <= D_T t max|L theta| <= D_T t ||L||_inf phi_max t.
         """
-        phi_t = float(np.max(self.source, initial=0.0)) * t
+        largest = self.forcing.largest_rate() if self.forcing else float(np.max(self.source, initial=0.0))
+        phi_t = largest * t
         theta_bound = phi_t * (1 + 1e-6) + 1e-300
         if not self.has_moisture:
             return theta_bound, 0.0
