@@ -16,7 +16,7 @@ from scipy.linalg import eigh_tridiagonal
 
 from . import loops
 from .operator import Operator
-from .schedule import Schedule
+from ..schedule import Schedule
 
 
 def lanczos(op: Operator, start: np.ndarray):
