@@ -6,16 +6,16 @@ import copy
 from pathlib import Path
 
 import pytest
-import yaml
 
 from soilsph import parse_scenario
+from soilsph.scenario import read_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "config" / "scenes"
 
 
 def scene_dict(name: str) -> dict:
-    return yaml.safe_load((SCENES / f"{name}.yaml").read_text())
+    return read_yaml(SCENES / f"{name}.yaml")
 
 
 def scene(name: str, **changes) -> object:

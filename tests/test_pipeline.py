@@ -9,6 +9,8 @@ import pytest
 import xarray as xr
 import yaml
 
+from soilsph.scenario import read_yaml
+
 from conftest import ROOT
 
 FIGURES = ["fig02_rectangular", "fig03_staggered", "fig04_annular", "fig05_rod",
@@ -28,15 +30,15 @@ def workflow(tmp_path_factory):
     work = tmp_path_factory.mktemp("pipeline")
     shutil.copytree(ROOT / "config", work / "config")
     scenes = work / "config" / "scenes"
-    rod = yaml.safe_load((scenes / "rod.yaml").read_text())
+    rod = read_yaml(scenes / "rod.yaml")
     rod["particles"]["spacing"] = 0.02
     rod["time"].pop("step")
     (scenes / "rod.yaml").write_text(yaml.safe_dump(rod))
-    cyl = yaml.safe_load((scenes / "cylinder.yaml").read_text())
+    cyl = read_yaml(scenes / "cylinder.yaml")
     cyl["particles"]["spacing"] = 0.1
     cyl["domain"]["radius"] = 2.0
     (scenes / "cylinder.yaml").write_text(yaml.safe_dump(cyl))
-    cfg = yaml.safe_load((work / "config" / "config.yaml").read_text())
+    cfg = read_yaml(work / "config" / "config.yaml")
     small = cfg["sweep_sets"]["small"]
     small["cylinder"]["fixed"]["domain.radius"] = 1.5
     small["cylinder"]["fixed"]["time.outputs"] = [43200.0, 86400.0]
