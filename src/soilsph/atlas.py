@@ -15,7 +15,7 @@ import numpy as np
 import xarray as xr
 
 from .io import read, write
-from .scenario import load_scenario
+from .scenario import ScenarioError, load_scenario
 
 #: Sweep parameter -> scenario field it overrides.
 PARAMETERS = {
@@ -57,7 +57,7 @@ def parse_point(sweep: dict, name: str) -> dict:
     for point in points(sweep):
         if point_name(point) == name.strip("/"):
             return point
-    raise KeyError(f"{name!r} is not a point of this sweep")
+    raise ScenarioError(f"sweep point {name!r} is not one of the sweep's points, e.g. {point_name(points(sweep)[0])!r}")
 
 
 def overrides(scene_path, sweep: dict, point: dict) -> list[str]:

@@ -57,7 +57,7 @@ def _sweep_run(args) -> int:
     from .pipeline import load_config
 
     cfg = load_config(args.config, args.atlas)
-    sweep = cfg.sweeps[args.sweep].model_dump()
+    sweep = cfg.sweep(args.sweep).model_dump()
     scene = Path(args.config).parent / "scenes" / f"{sweep['base']}.yaml"
     run_point(scene, sweep, parse_point(sweep, args.point), args.output)
     return 0
@@ -67,7 +67,7 @@ def _sweep_gather(args) -> int:
     from .atlas import write_gathered
     from .pipeline import load_config
 
-    sweep = load_config(args.config, args.atlas).sweeps[args.sweep].model_dump()
+    sweep = load_config(args.config, args.atlas).sweep(args.sweep).model_dump()
     write_gathered(args.inputs, {**sweep, "name": args.sweep}, args.nc, args.csv, args.md)
     return 0
 

@@ -5,11 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from .atlas import PARAMETERS
-from .scenario import ScenarioError
+from .scenario import ScenarioError, read_yaml, yaml12_number
 
 SweepParameter = Literal[tuple(PARAMETERS)]  # type: ignore[valid-type]
 
@@ -25,10 +24,16 @@ class Sweep(_Model):
 
     @field_validator("vary")
     @classmethod
-    def _non_empty(cls, vary):
+    def _values(cls, vary):
         for name, values in vary.items():
             if not values:
                 raise ValueError(f"{name}: give at least one value")
+        # Snakemake reads the config as YAML 1.1 (1e-4 is text there) and the package as
+        # YAML 1.2: one reading, so that both name the points alike.
+        vary = {name: [yaml12_number(v) for v in values] for name, values in vary.items()}
+        ratios = vary.get("spacing_ratio", [])
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in ratios):
+            raise ValueError(f"spacing_ratio: each value must be a positive number (got {ratios})")
         return vary
 
 
@@ -53,13 +58,19 @@ class PipelineConfig(_Model):
             raise ScenarioError(f"config: atlas: {self.atlas!r} is not one of {sorted(self.sweep_sets)}")
         return self.sweep_sets[self.atlas]
 
+    def sweep(self, name: str) -> Sweep:
+        if name not in self.sweeps:
+            raise ScenarioError(f"config: sweep {name!r} is not one of {sorted(self.sweeps)} (atlas {self.atlas!r})")
+        return self.sweeps[name]
+
 
 def validate_config(data: dict, root: str | Path = ".") -> PipelineConfig:
     try:
         cfg = PipelineConfig.model_validate(data)
     except ValidationError as err:
         first = err.errors()[0]
-        raise ScenarioError(f"config: {'.'.join(map(str, first['loc']))}: {first['msg']}") from None
+        where = ".".join(map(str, first["loc"]))
+        raise ScenarioError(f"config: {where}: {first['msg'].removeprefix('Value error, ')}") from None
     root = Path(root)
     named = set(cfg.scenes) | {cfg.rod_scene, cfg.cylinder_scene, cfg.arrangement_figures.base}
     named |= {s.base for sweeps in cfg.sweep_sets.values() for s in sweeps.values()}
@@ -71,8 +82,13 @@ def validate_config(data: dict, root: str | Path = ".") -> PipelineConfig:
 
 
 def load_config(path: str | Path, atlas: str | None = None) -> PipelineConfig:
+    """Read config/config.yaml under the scenario files' rules (UTF-8, no duplicate keys,
+    bounded aliases) and validate it."""
     path = Path(path)
-    data = yaml.safe_load(path.read_text())
+    data = read_yaml(path)
     if atlas:
         data["atlas"] = atlas
-    return validate_config(data, path.parent.parent)
+    try:
+        return validate_config(data, path.parent.parent)
+    except ScenarioError as err:
+        raise ScenarioError(f"{path}: {str(err).removeprefix('config: ')}") from None
