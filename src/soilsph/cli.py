@@ -12,7 +12,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from .scenario import ScenarioError, json_schema, load_scenario
+from .scenario import ScenarioError, json_schema, load_scenario, shown
 from .system import StabilityError
 
 EXIT_BAD_INPUT = 2
@@ -73,8 +73,16 @@ def _sweep_gather(args) -> int:
 
 
 def _validate(args) -> int:
+    from .simulate import Engine
+
     sc = load_scenario(args.scenario, args.set)
-    print(f"{args.scenario}: valid {sc.scene} scenario")
+    # The stability limit comes from the assembled operator, so validate builds it (as
+    # run does, before any step) to refuse what run would refuse.
+    engine = Engine.build(sc)
+    integrator = engine.integrator()
+    stepping = "exact in time" if sc.time.integrator == "krylov" else f"step {shown(integrator.step)} s"
+    print(f"{args.scenario}: valid {sc.scene} scenario: {engine.particles.n_inner} particles, explicit step "
+          f"limit {shown(engine.system.explicit_step_limit(), 'down')} s, {integrator.name} {stepping}")
     return 0
 
 
@@ -135,7 +143,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"soilsph: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except StabilityError as err:
-        print(f"soilsph: {err}", file=sys.stderr)
+        scenario = getattr(args, "scenario", None)
+        print(f"soilsph: {f'{scenario}: ' if scenario else ''}{err}", file=sys.stderr)
         return EXIT_BAD_INPUT if "exceeds" in str(err) else EXIT_RUN_FAILED
     except KeyboardInterrupt:
         print("soilsph: interrupted; no result written", file=sys.stderr)

@@ -16,6 +16,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from . import exact, loops
+from .scenario import shown
 from .system import LinearSystem, StabilityError, lanczos
 
 
@@ -89,8 +90,8 @@ class ExplicitEuler(Integrator):
         limit = self.system.explicit_step_limit()
         if self.step > limit:
             raise StabilityError(
-                f"time.step = {self.step!r} s exceeds the explicit Euler stability limit "
-                f"{limit!r} s of the assembled operator (2 / spectral radius); use a smaller "
+                f"time.step: {shown(self.step)} s exceeds the explicit Euler stability limit "
+                f"{shown(limit, 'down')} s of the assembled operator (2 / spectral radius); use a smaller "
                 "step, omit it, or choose a stiff integrator (trbdf2, rkl2)"
             )
 
