@@ -59,7 +59,7 @@ BAD_INPUTS = {
     "broken YAML": ("scene: {\n", [], "not valid YAML at line 2"),
     # YAML features
     "duplicate key": (ROD_TEXT + "scene: rod\n", [], "scene: duplicate key at line 26"),
-    "alias bomb": ("scene: rod\nx: " + BOMB + "\n", [], "aliases at line 2 expand this to more than"),
+    "alias bomb": ("scene: rod\nx: " + BOMB + "\n", [], "the value at line 2 holds more than 100,000 values"),
     "python tag": (ROD_TEXT.replace("strength: 5.0", "strength: !!python/object/apply:os.system [ls]"), [],
                    "could not determine a constructor"),
     # numeric type
@@ -82,7 +82,7 @@ BAD_INPUTS = {
     # overrides
     "malformed override": (ROD_TEXT, ["--set", "time.end=["], "override 'time.end=[': not valid YAML"),
     "override without a value": (ROD_TEXT, ["--set", "time.end"], "expected section.key=value"),
-    "override alias bomb": (ROD_TEXT, ["--set", f"time.outputs={BOMB}"], "expand this to more than 100,000"),
+    "override alias bomb": (ROD_TEXT, ["--set", f"time.outputs={BOMB}"], "holds more than 100,000 values"),
     "override as text": (ROD_TEXT, ["--set", "time.end='1.5'"], "time.end: Input should be a valid number"),
     "override out of range": (ROD_TEXT, ["--set", "time.step=1e-320"], "time.step: must be at least 1e-09"),
 }

@@ -226,7 +226,8 @@ BAD_FILES = {
                              r"material\.thermal_diffusivity: duplicate key at line 7 \(first at line 6\)"),
     "alias bomb": ("a: &a [x, x, x, x, x, x, x, x, x, x]\n"
                    + "".join(f"{c}: &{c} [{', '.join([f'*{p}'] * 10)}]\n" for p, c in zip("abcdefgh", "bcdefghi")),
-                   "aliases at line .* expand this to more than 100,000 values"),
+                   "with its aliases written out, the value at line .* holds more than 100,000 values"),
+    "too many values": ("a: [" + "1, " * 100_001 + "]\n", "a: .*holds more than 100,000 values"),
     "recursive alias": ("a: &a [*a]\n", "names a value that contains it"),
     "python tag": (ROD_TEXT.replace("strength: 5.0", "strength: !!python/object/apply:os.system [ls]"),
                    "could not determine a constructor"),
@@ -280,7 +281,7 @@ def test_scalar_aliases_and_a_utf8_bom_are_fine(tmp_path):
     ("time.end={a: 1, a: 2}", r"a: duplicate key at line 1"),
     ("time.outputs=[&a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1], &b [*a, *a, *a, *a, *a, *a, *a, *a, *a, *a], "
      "&c [*b, *b, *b, *b, *b, *b, *b, *b, *b, *b], &d [*c, *c, *c, *c, *c, *c, *c, *c, *c, *c], "
-     "&e [*d, *d, *d, *d, *d, *d, *d, *d, *d, *d]]", "expand this to more than 100,000 values"),
+     "&e [*d, *d, *d, *d, *d, *d, *d, *d, *d, *d]]", "holds more than 100,000 values"),
     ("time.end=!!python/name:os.system", "could not determine a constructor"),
     ("time.end=1e308", r"time\.end: must be at most 1e\+12"),
     ("time.end='1.5'", r"time\.end: Input should be a valid number \(got the text '1\.5'"),

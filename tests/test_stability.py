@@ -7,7 +7,7 @@ import pytest
 
 from soilsph import StabilityError, catalogue, simulate, write
 from soilsph.integrators import ExplicitEuler
-from soilsph.scenario import parse_scenario
+from soilsph.scenario import parse_scenario, shown
 from soilsph.simulate import Engine, InadmissibleMoistureWarning
 
 CASES = catalogue.cases()
@@ -25,7 +25,7 @@ def test_refusal_names_the_limit():
     case = next(c for c in CASES if c.title == "euler, step 1 % above the explicit limit")
     sc = case.scenario_model()
     limit = Engine.build(sc).system.explicit_step_limit()
-    with pytest.raises(StabilityError, match=rf"stability limit {limit!r} s"):
+    with pytest.raises(StabilityError, match=rf"stability limit {shown(limit, 'down')} s"):
         simulate(sc)
 
 

@@ -413,8 +413,8 @@ def _check_tree(root: yaml.Node) -> None:
         if closing:
             sizes[key] = 1 + sum(sizes[id(c)] for c, _ in children.pop(key))
             if sizes[key] > MAX_NODES:
-                raise _TreeProblem(where, f"aliases at line {node.start_mark.line + 1} expand this to more than "
-                                          f"{MAX_NODES:,} values; write the values out")
+                raise _TreeProblem(where, f"with its aliases written out, the value at line {node.start_mark.line + 1} "
+                                          f"holds more than {MAX_NODES:,} values")
             continue
         if key in sizes:
             continue
