@@ -12,8 +12,8 @@ import sys
 import warnings
 from pathlib import Path
 
-from .scenario import ScenarioError, json_schema, load_scenario
 from .engine.system import StabilityError
+from .scenario import ScenarioError, json_schema, load_scenario, shown
 from .threads import ThreadsError
 
 EXIT_BAD_INPUT = 2
@@ -58,7 +58,7 @@ def _sweep_run(args) -> int:
     from .workflow.config import load_config
 
     cfg = load_config(args.config, args.atlas)
-    sweep = cfg.sweeps[args.sweep].model_dump()
+    sweep = cfg.sweep(args.sweep).model_dump()
     scene = Path(args.config).parent / "scenes" / f"{sweep['base']}.yaml"
     run_point(scene, sweep, parse_point(sweep, args.point), args.output, args.threads)
     return 0
@@ -68,14 +68,22 @@ def _sweep_gather(args) -> int:
     from .workflow.sweeps import write_gathered
     from .workflow.config import load_config
 
-    sweep = load_config(args.config, args.atlas).sweeps[args.sweep].model_dump()
+    sweep = load_config(args.config, args.atlas).sweep(args.sweep).model_dump()
     write_gathered(args.inputs, {**sweep, "name": args.sweep}, args.nc, args.csv, args.md)
     return 0
 
 
 def _validate(args) -> int:
+    from .simulate import Engine
+
     sc = load_scenario(args.scenario, args.set)
-    print(f"{args.scenario}: valid {sc.scene} scenario")
+    # The stability limit comes from the assembled operator, so validate builds it (as
+    # run does, before any step) to refuse what run would refuse.
+    engine = Engine.build(sc)
+    integrator = engine.integrator()
+    stepping = "exact in time" if sc.time.integrator == "krylov" else f"step {shown(integrator.step)} s"
+    print(f"{args.scenario}: valid {sc.scene} scenario: {engine.particles.n_inner} particles, explicit step "
+          f"limit {shown(engine.system.explicit_step_limit(), 'down')} s, {integrator.name} {stepping}")
     return 0
 
 
@@ -140,7 +148,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"soilsph: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except StabilityError as err:
-        print(f"soilsph: {err}", file=sys.stderr)
+        scenario = getattr(args, "scenario", None)
+        print(f"soilsph: {f'{scenario}: ' if scenario else ''}{err}", file=sys.stderr)
         return EXIT_BAD_INPUT if "exceeds" in str(err) else EXIT_RUN_FAILED
     except KeyboardInterrupt:
         print("soilsph: interrupted; no result written", file=sys.stderr)
