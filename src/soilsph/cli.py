@@ -12,7 +12,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from .engine.system import StabilityError
+from .engine.system import StabilityError, StepRefused
 from .scenario import ScenarioError, json_schema, load_scenario, shown
 from .threads import ThreadsError
 
@@ -147,10 +147,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, ThreadsError) as err:
         print(f"soilsph: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except StabilityError as err:
+    except StabilityError as err:  # refused before the work (StepRefused), or a run gone wrong
         scenario = getattr(args, "scenario", None)
         print(f"soilsph: {f'{scenario}: ' if scenario else ''}{err}", file=sys.stderr)
-        return EXIT_BAD_INPUT if "exceeds" in str(err) else EXIT_RUN_FAILED
+        return EXIT_BAD_INPUT if type(err) is StepRefused else EXIT_RUN_FAILED
     except KeyboardInterrupt:
         print("soilsph: interrupted; no result written", file=sys.stderr)
         return 130

@@ -18,7 +18,7 @@ from scipy.sparse.linalg import splu
 from .. import exact
 from ..scenario import shown
 from . import loops
-from .system import LinearSystem, StabilityError, lanczos
+from .system import LinearSystem, StabilityError, StepRefused, lanczos
 
 
 @dataclass
@@ -101,7 +101,7 @@ class ExplicitEuler(Integrator):
     def check(self):
         limit = self.system.explicit_step_limit()
         if self.step > limit:
-            raise StabilityError(
+            raise StepRefused(
                 f"time.step: {shown(self.step)} s exceeds the explicit Euler stability limit "
                 f"{shown(limit, 'down')} s of the assembled operator (2 / spectral radius); use a smaller "
                 "step, omit it, or choose a stiff integrator (trbdf2, rkl2)"

@@ -76,6 +76,10 @@ class StabilityError(RuntimeError):
     """A step the scheme cannot take stably, or a run that went wrong."""
 
 
+class StepRefused(StabilityError):
+    """A step refused before any work: the scenario asks for what the scheme cannot do."""
+
+
 @dataclass(frozen=True)
 class Forcing:
     """A source term that changes in time: sum_k q_k(t) pattern_k, each q_k piecewise
