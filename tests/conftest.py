@@ -1,8 +1,12 @@
-"""Shared scenario builders: the repository's scene files, shrunk where a test needs speed."""
+"""Shared scenario builders and the reduced pipeline: the repository's scene files and
+config, shrunk where a test needs speed."""
 
 from __future__ import annotations
 
 import copy
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -45,3 +49,45 @@ def short_cylinder():
     """R/5 on a 2.5 m disk to one day: about 2,000 particles, well under a second."""
     return cylinder(domain={"radius": 2.5}, particles={"spacing": 0.1},
                     time={"end": 86400.0, "outputs": [43200.0, 86400.0], "integrator": "euler", "step": None})
+
+
+def snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
+    """The repository's Snakefile run in ``workdir`` (its own config/ and results/)."""
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(workdir), *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+
+
+def reduced_workflow(work: Path) -> Path:
+    """Copy config/ into ``work``, shrunk so that every rule still runs but each job takes
+    seconds: coarse scenes, two resolutions per sweep, one day, no catalogue."""
+    shutil.copytree(ROOT / "config", work / "config")
+    scenes = work / "config" / "scenes"
+    rod = yaml.safe_load((scenes / "rod.yaml").read_text())
+    rod["particles"]["spacing"] = 0.02
+    rod["time"].pop("step")
+    (scenes / "rod.yaml").write_text(yaml.safe_dump(rod))
+    cyl = yaml.safe_load((scenes / "cylinder.yaml").read_text())
+    cyl["particles"]["spacing"] = 0.1
+    cyl["domain"]["radius"] = 2.0
+    (scenes / "cylinder.yaml").write_text(yaml.safe_dump(cyl))
+    cfg = yaml.safe_load((work / "config" / "config.yaml").read_text())
+    small = cfg["sweep_sets"]["small"]
+    small["cylinder"]["fixed"]["domain.radius"] = 1.5
+    small["cylinder"]["fixed"]["time.outputs"] = [43200.0, 86400.0]
+    small["cylinder"]["fixed"]["time.end"] = 86400.0
+    small["cylinder"]["vary"] = {"spacing_ratio": [5, 10], "arrangement": ["rectangular", "staggered", "annular"],
+                                 "rule": ["volume_fraction"]}
+    small["rod"]["vary"] = {"spacing_ratio": [10, 25], "operator": ["brookshaw", "corrected"]}
+    small["rod"]["fixed"] = {"time.step": None, "time.end": 0.5, "time.outputs": [0.5]}
+    cfg["stability_report"] = False
+    (work / "config" / "config.yaml").write_text(yaml.safe_dump(cfg))
+    return work
+
+
+@pytest.fixture(scope="session")
+def workflow(tmp_path_factory):
+    """The reduced pipeline run once on this machine; shared by the pipeline and SLURM tests."""
+    work = reduced_workflow(tmp_path_factory.mktemp("pipeline"))
+    proc = snakemake(work, "--cores", "2")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return work

@@ -1,55 +1,14 @@
 """The Snakemake pipeline end to end, on a reduced config: every figure and dataset is
 produced and opens; a second run does nothing; editing one scene reruns only its part."""
 
-import shutil
-import subprocess
-import sys
-
-import pytest
 import xarray as xr
-import yaml
 
-from conftest import ROOT
+from conftest import snakemake
 
 FIGURES = ["fig02_rectangular", "fig03_staggered", "fig04_annular", "fig05_rod",
            "fig07_temperature_profiles", "fig08_moisture_profiles", "fig09_temperature_histories",
            "fig10_moisture_histories", "atlas_cylinder_work_precision", "atlas_cylinder_convergence",
            "atlas_rod_work_precision", "atlas_rod_convergence", "atlas_cylinder_error_profiles"]
-
-
-def snakemake(workdir, *args):
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(workdir), "--cores", "2",
-           *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=900)
-
-
-@pytest.fixture(scope="module")
-def workflow(tmp_path_factory):
-    work = tmp_path_factory.mktemp("pipeline")
-    shutil.copytree(ROOT / "config", work / "config")
-    scenes = work / "config" / "scenes"
-    rod = yaml.safe_load((scenes / "rod.yaml").read_text())
-    rod["particles"]["spacing"] = 0.02
-    rod["time"].pop("step")
-    (scenes / "rod.yaml").write_text(yaml.safe_dump(rod))
-    cyl = yaml.safe_load((scenes / "cylinder.yaml").read_text())
-    cyl["particles"]["spacing"] = 0.1
-    cyl["domain"]["radius"] = 2.0
-    (scenes / "cylinder.yaml").write_text(yaml.safe_dump(cyl))
-    cfg = yaml.safe_load((work / "config" / "config.yaml").read_text())
-    small = cfg["sweep_sets"]["small"]
-    small["cylinder"]["fixed"]["domain.radius"] = 1.5
-    small["cylinder"]["fixed"]["time.outputs"] = [43200.0, 86400.0]
-    small["cylinder"]["fixed"]["time.end"] = 86400.0
-    small["cylinder"]["vary"] = {"spacing_ratio": [5, 10], "arrangement": ["rectangular", "staggered", "annular"],
-                                 "rule": ["volume_fraction"]}
-    small["rod"]["vary"] = {"spacing_ratio": [10, 25], "operator": ["brookshaw", "corrected"]}
-    small["rod"]["fixed"] = {"time.step": None, "time.end": 0.5, "time.outputs": [0.5]}
-    cfg["stability_report"] = False
-    (work / "config" / "config.yaml").write_text(yaml.safe_dump(cfg))
-    proc = snakemake(work)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return work
 
 
 def test_every_figure_is_produced(workflow):
