@@ -51,10 +51,10 @@ def short_cylinder():
                     time={"end": 86400.0, "outputs": [43200.0, 86400.0], "integrator": "euler", "step": None})
 
 
-def snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
+def snakemake(workdir: Path, *args: str, timeout: float = 900) -> subprocess.CompletedProcess:
     """The repository's Snakefile run in ``workdir`` (its own config/ and results/)."""
     cmd = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile"), "-d", str(workdir), *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
 
 
 def reduced_workflow(work: Path) -> Path:
