@@ -44,9 +44,12 @@ def unbounded_errors(ds, sc):
     pick = r <= 2.0
     t = float(ds.time[-1])
     v = ds.volume.values[pick]
-    theta_ex = exact.cylinder_temperature_rise(r[pick], t, m.thermal_diffusivity, s.radius, s.strength)
-    w_ex = exact.cylinder_moisture_change(r[pick], t, m.thermal_diffusivity, m.moisture_diffusivity,
-                                          m.thermal_moisture_diffusivity, s.radius, s.strength)
+    theta_ex = exact.cylinder_temperature_rise(r[pick], t, diffusivity=m.thermal_diffusivity, radius=s.radius,
+                                               strength=s.strength)
+    w_ex = exact.cylinder_moisture_change(r[pick], t, thermal_diffusivity=m.thermal_diffusivity,
+                                          moisture_diffusivity=m.moisture_diffusivity,
+                                          thermal_moisture_diffusivity=m.thermal_moisture_diffusivity,
+                                          radius=s.radius, strength=s.strength)
     theta = ds.temperature.values[-1, pick] - sc.initial.temperature
     w = ds.moisture.values[-1, pick] - sc.initial.moisture
     rel = lambda a, b: np.sqrt(np.sum(v * (a - b) ** 2) / np.sum(v * b**2))  # noqa: E731

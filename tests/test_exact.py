@@ -1,5 +1,7 @@
 """The exact solutions, each checked against an independent computation."""
 
+import inspect
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -8,13 +10,20 @@ from scipy.sparse.linalg import splu
 from soilsph import exact
 
 LAM, DW, DT, R, PHI = 1e-6, 1.5e-6, 1e-8, 0.5, 2e-4
+ROD = dict(diffusivity=0.01, half_width=0.5, strength=5.0)
+HEAT = dict(diffusivity=LAM, radius=R, strength=PHI)
+MOIST = dict(thermal_diffusivity=LAM, moisture_diffusivity=DW, thermal_moisture_diffusivity=DT, radius=R,
+             strength=PHI)
+EQUAL = {**MOIST, "moisture_diffusivity": LAM}
+HELD = dict(boundary_radius=5.0)
+STEADY = dict(thermal_diffusivity=LAM, radius=R, strength=PHI, **HELD)
 
 
 @pytest.mark.parametrize("t", [0.1, 0.5, 1.5])
 def test_rod_closed_form_matches_the_papers_double_integral(t):
     x = np.array([0.0, 0.3, 0.5, 0.55, 0.9, 1.4])
-    a = exact.rod_temperature_rise(x, t, 0.01, 0.5, 5.0)
-    b = exact.rod_temperature_rise_quadrature(x, t, 0.01, 0.5, 5.0)
+    a = exact.rod_temperature_rise(x, t, **ROD)
+    b = exact.rod_temperature_rise_quadrature(x, t, **ROD)
     assert np.allclose(a, b, rtol=1e-9, atol=1e-12)
 
 
@@ -60,54 +69,74 @@ def five_days_fv():
 def test_cylinder_temperature_matches_finite_volumes(five_days_fv):
     rc, theta, _ = five_days_fv
     pick = rc <= 2.0
-    ex = exact.cylinder_temperature_rise(rc[pick], 432000.0, LAM, R, PHI)
+    ex = exact.cylinder_temperature_rise(rc[pick], 432000.0, **HEAT)
     assert np.max(np.abs(ex - theta[pick])) / ex.max() < 2e-5
 
 
 def test_cylinder_moisture_matches_finite_volumes(five_days_fv):
     rc, _, w = five_days_fv
     pick = rc <= 2.0
-    ex = exact.cylinder_moisture_change(rc[pick], 432000.0, LAM, DW, DT, R, PHI)
+    ex = exact.cylinder_moisture_change(rc[pick], 432000.0, **MOIST)
     assert np.max(np.abs(ex - w[pick])) / np.abs(ex).max() < 2e-4
 
 
 def test_equal_diffusivities_match_finite_volumes():
     rc, _, w = radial_finite_volume((LAM, LAM), 432000.0)
     pick = rc <= 2.0
-    ex = exact.cylinder_moisture_change(rc[pick], 432000.0, LAM, LAM, DT, R, PHI)
+    ex = exact.cylinder_moisture_change(rc[pick], 432000.0, **EQUAL)
     assert np.max(np.abs(ex - w[pick])) / np.abs(ex).max() < 2e-4
 
 
 def test_equal_diffusivity_limit_is_continuous():
     r = np.linspace(0, 2, 11)
-    at = exact.cylinder_moisture_change(r, 432000.0, LAM, LAM, DT, R, PHI)
+    at = exact.cylinder_moisture_change(r, 432000.0, **EQUAL)
     # The mean of the general formula on either side differs from the limit by O(delta^2).
     delta = 1e-3
-    near = 0.5 * sum(exact.cylinder_moisture_change(r, 432000.0, LAM, LAM * (1 + s * delta), DT, R, PHI)
+    near = 0.5 * sum(exact.cylinder_moisture_change(r, 432000.0, **{**EQUAL, "moisture_diffusivity": LAM * (1 + s * delta)})
                      for s in (-1, 1))
     assert np.max(np.abs(at - near)) < 1e-5 * np.max(np.abs(at))
 
 
 def test_bounded_disk_equals_unbounded_plane_before_heat_reaches_the_edge():
     r = np.linspace(0, 2, 21)
-    a = exact.finite_cylinder_temperature_rise(r, 432000.0, LAM, R, PHI, 5.0)
-    b = exact.cylinder_temperature_rise(r, 432000.0, LAM, R, PHI)
+    a = exact.finite_cylinder_temperature_rise(r, 432000.0, **HEAT, **HELD)
+    b = exact.cylinder_temperature_rise(r, 432000.0, **HEAT)
     assert np.allclose(a, b, rtol=1e-8, atol=1e-10)
-    wa = exact.finite_cylinder_moisture_change(r, 432000.0, LAM, DW, DT, R, PHI, 5.0)
-    wb = exact.cylinder_moisture_change(r, 432000.0, LAM, DW, DT, R, PHI)
+    wa = exact.finite_cylinder_moisture_change(r, 432000.0, **MOIST, **HELD)
+    wb = exact.cylinder_moisture_change(r, 432000.0, **MOIST)
     assert np.allclose(wa, wb, rtol=1e-7, atol=1e-10)
 
 
 def test_bounded_disk_tends_to_the_steady_state():
     r = np.linspace(0, 5, 26)
     late = 1e10
-    steady_t = exact.steady_temperature_rise(r, LAM, R, PHI, 5.0)
-    assert np.allclose(exact.finite_cylinder_temperature_rise(r, late, LAM, R, PHI, 5.0), steady_t, rtol=1e-9, atol=1e-9)
-    steady_w = exact.steady_moisture_change(r, LAM, DW, DT, R, PHI, 5.0)
-    assert np.allclose(exact.finite_cylinder_moisture_change(r, late, LAM, DW, DT, R, PHI, 5.0), steady_w, rtol=1e-8, atol=1e-10)
+    steady_t = exact.steady_temperature_rise(r, **STEADY)
+    assert np.allclose(exact.finite_cylinder_temperature_rise(r, late, **HEAT, **HELD), steady_t, rtol=1e-9, atol=1e-9)
+    steady_w = exact.steady_moisture_change(r, **MOIST, **HELD)
+    assert np.allclose(exact.finite_cylinder_moisture_change(r, late, **MOIST, **HELD), steady_w, rtol=1e-8, atol=1e-10)
 
 
 def test_steady_state_solves_poisson_by_finite_volumes():
     rc, theta, w = radial_finite_volume((LAM, DW), None, outer=5.0, cells=4000)
-    assert np.allclose(theta, exact.steady_temperature_rise(rc, LAM, R, PHI, 5.0), rtol=1e-4, atol=1e-4)
-    assert np.allclose(w, exact.steady_moisture_change(rc, LAM, DW, DT, R, PHI, 5.0), rtol=1e-4, atol=1e-6)
+    assert np.allclose(theta, exact.steady_temperature_rise(rc, **STEADY), rtol=1e-4, atol=1e-4)
+    assert np.allclose(w, exact.steady_moisture_change(rc, **MOIST, **HELD), rtol=1e-4, atol=1e-6)
+
+
+PUBLIC = [exact.rod_temperature_rise, exact.rod_temperature_rise_quadrature, exact.cylinder_temperature_rise,
+          exact.cylinder_moisture_change, exact.steady_temperature_rise, exact.steady_moisture_change,
+          exact.finite_cylinder_temperature_rise, exact.finite_cylinder_moisture_change,
+          exact.moisture_from_temperature]
+
+
+@pytest.mark.parametrize("fn", PUBLIC, ids=lambda f: f.__name__)
+def test_physical_parameters_are_keyword_only(fn):
+    # Several floats of the same unit in a row are easy to swap; by name they cannot be.
+    params = list(inspect.signature(fn).parameters.values())
+    positional = [p.name for p in params if p.kind is not p.KEYWORD_ONLY]
+    assert positional in (["x", "t"], ["r", "t"], ["r"], ["theta_of"]), positional
+    assert any(p.kind is p.KEYWORD_ONLY for p in params)
+
+
+def test_positional_parameters_are_refused():
+    with pytest.raises(TypeError):
+        exact.cylinder_temperature_rise(np.array([0.0]), 1.0, LAM, R, PHI)

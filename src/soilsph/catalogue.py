@@ -105,9 +105,12 @@ def _steady_state(ds, sc):
     m, s = sc.material, sc.source
     b = sc.domain.radius + 0.5 * float(ds.attrs["spacing_used"])
     r = ds.r.values
-    theta = exact.steady_temperature_rise(r, m.thermal_diffusivity, s.radius, s.strength, b)
-    w = exact.steady_moisture_change(r, m.thermal_diffusivity, m.moisture_diffusivity,
-                                     m.thermal_moisture_diffusivity, s.radius, s.strength, b)
+    theta = exact.steady_temperature_rise(r, thermal_diffusivity=m.thermal_diffusivity, radius=s.radius,
+                                          strength=s.strength, boundary_radius=b)
+    w = exact.steady_moisture_change(r, thermal_diffusivity=m.thermal_diffusivity,
+                                     moisture_diffusivity=m.moisture_diffusivity,
+                                     thermal_moisture_diffusivity=m.thermal_moisture_diffusivity,
+                                     radius=s.radius, strength=s.strength, boundary_radius=b)
     v = ds.volume.values
     e_t, _ = scenes.relative_errors(ds.temperature.values[-1] - 20.0, theta, v)
     e_w, _ = scenes.relative_errors(ds.moisture.values[-1] - 0.25, w, v)

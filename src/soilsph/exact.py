@@ -23,16 +23,18 @@ from scipy import special, stats
 EQUAL_DIFFUSIVITIES = 1e-6
 
 
-def moisture_from_temperature(theta_of, thermal, moisture, cross):
+def moisture_from_temperature(theta_of, *, thermal_diffusivity, moisture_diffusivity,
+                              thermal_moisture_diffusivity):
     """w from the temperature rise of media of other diffusivities (see the module doc).
 
     ``theta_of(k)`` returns Theta_k (any array: values, or Krylov basis coefficients).
     Returns D_T / (lambda - D_w) (Theta_lambda - Theta_Dw), or, when the two are equal to
     EQUAL_DIFFUSIVITIES, D_T dTheta/dk by a central difference (O(eps^2) = 1e-8 relative).
     """
-    if abs(thermal - moisture) > EQUAL_DIFFUSIVITIES * thermal:
-        return cross / (thermal - moisture) * (theta_of(thermal) - theta_of(moisture))
-    k = 0.5 * (thermal + moisture)
+    lam, dw, cross = thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity
+    if abs(lam - dw) > EQUAL_DIFFUSIVITIES * lam:
+        return cross / (lam - dw) * (theta_of(lam) - theta_of(dw))
+    k = 0.5 * (lam + dw)
     eps = 1e-4 * k
     return cross * (theta_of(k + eps) - theta_of(k - eps)) / (2 * eps)
 
@@ -59,7 +61,7 @@ def _iierfc(z):
     return 0.25 * ((1 + 2 * z**2) * special.erfc(z) - 2 * z * np.exp(-(z**2)) / np.sqrt(np.pi))
 
 
-def rod_temperature_rise(x, t, diffusivity, half_width, strength):
+def rod_temperature_rise(x, t, *, diffusivity, half_width, strength):
     """theta(x, t) on an unbounded line, source ``strength`` on |x| < half_width, K.
 
     The paper's double integral in closed form: the x' integral gives erf terms and
@@ -75,7 +77,7 @@ def rod_temperature_rise(x, t, diffusivity, half_width, strength):
     return 0.5 * strength * total
 
 
-def rod_temperature_rise_quadrature(x, t, diffusivity, half_width, strength):
+def rod_temperature_rise_quadrature(x, t, *, diffusivity, half_width, strength):
     """The paper's integral by direct double quadrature (an independent check; slow)."""
     from scipy import integrate
 
@@ -106,7 +108,7 @@ def _with_unique_radii(fn, r):
     return fn(uniq)[inverse].reshape(r.shape)
 
 
-def cylinder_temperature_rise(r, t, diffusivity, radius, strength):
+def cylinder_temperature_rise(r, t, *, diffusivity, radius, strength):
     """theta(r, t) around a disk source (radius, strength) in an unbounded plane, K."""
     def theta(rr):
         return strength * _time_integral(lambda s: _disk_fraction(rr, radius, diffusivity, s), t, rr.shape)
@@ -114,24 +116,25 @@ def cylinder_temperature_rise(r, t, diffusivity, radius, strength):
     return _with_unique_radii(theta, r)
 
 
-def cylinder_moisture_change(r, t, thermal_diffusivity, moisture_diffusivity,
+def cylinder_moisture_change(r, t, *, thermal_diffusivity, moisture_diffusivity,
                              thermal_moisture_diffusivity, radius, strength):
     """w(r, t) in an unbounded plane, any lambda, D_w, D_T (lambda = D_w included)."""
     lam, dw, dt_coef = thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity
     if abs(lam - dw) <= EQUAL_DIFFUSIVITIES * lam:
         k = 0.5 * (lam + dw)
         rate = _with_unique_radii(lambda rr: strength * _disk_fraction(rr, radius, k, t), r) if t > 0 else 0.0
-        return dt_coef * (t * rate - cylinder_temperature_rise(r, t, k, radius, strength)) / k
+        theta = cylinder_temperature_rise(r, t, diffusivity=k, radius=radius, strength=strength)
+        return dt_coef * (t * rate - theta) / k
     return dt_coef / (lam - dw) * (
-        cylinder_temperature_rise(r, t, lam, radius, strength)
-        - cylinder_temperature_rise(r, t, dw, radius, strength)
+        cylinder_temperature_rise(r, t, diffusivity=lam, radius=radius, strength=strength)
+        - cylinder_temperature_rise(r, t, diffusivity=dw, radius=radius, strength=strength)
     )
 
 
 # -- the cylinder inside a finite disk held at the initial state ----------------------------
 
 
-def steady_temperature_rise(r, thermal_diffusivity, radius, strength, boundary_radius):
+def steady_temperature_rise(r, *, thermal_diffusivity, radius, strength, boundary_radius):
     """theta as t -> infinity, with theta = 0 at r = boundary_radius, K."""
     r = np.asarray(r, dtype=float)
     q = strength * radius**2 / (2.0 * thermal_diffusivity)
@@ -140,10 +143,11 @@ def steady_temperature_rise(r, thermal_diffusivity, radius, strength, boundary_r
     return np.where(r <= radius, inside, outside)
 
 
-def steady_moisture_change(r, thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity,
+def steady_moisture_change(r, *, thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity,
                            radius, strength, boundary_radius):
     """w as t -> infinity: D_T theta + D_w w is harmonic and zero on the boundary."""
-    theta = steady_temperature_rise(r, thermal_diffusivity, radius, strength, boundary_radius)
+    theta = steady_temperature_rise(r, thermal_diffusivity=thermal_diffusivity, radius=radius, strength=strength,
+                                    boundary_radius=boundary_radius)
     return -thermal_moisture_diffusivity / moisture_diffusivity * theta
 
 
@@ -157,7 +161,7 @@ def _bessel_modes(boundary_radius, diffusivity, t, floor=1e-17, most=20000):
     return special.jn_zeros(0, n)
 
 
-def finite_cylinder_temperature_rise(r, t, diffusivity, radius, strength, boundary_radius):
+def finite_cylinder_temperature_rise(r, t, *, diffusivity, radius, strength, boundary_radius):
     """theta(r, t) inside a disk of radius boundary_radius held at theta = 0 (Fourier-Bessel)."""
     b = boundary_radius
     zeros = _bessel_modes(b, diffusivity, t)
@@ -168,15 +172,18 @@ def finite_cylinder_temperature_rise(r, t, diffusivity, radius, strength, bounda
         coef = 2.0 * strength * radius * special.j1(zeros * radius / b) / (b * zeros * special.j1(zeros) ** 2)
         amp = coef * b**2 / (diffusivity * zeros**2) * np.exp(-diffusivity * zeros**2 * t / b**2)
         modes = special.j0(np.outer(rr, zeros) / b)
-        steady = steady_temperature_rise(rr, diffusivity, radius, strength, b)
+        steady = steady_temperature_rise(rr, thermal_diffusivity=diffusivity, radius=radius, strength=strength,
+                                         boundary_radius=b)
         return steady - modes @ amp
 
     return _with_unique_radii(theta, r)
 
 
-def finite_cylinder_moisture_change(r, t, thermal_diffusivity, moisture_diffusivity,
+def finite_cylinder_moisture_change(r, t, *, thermal_diffusivity, moisture_diffusivity,
                                     thermal_moisture_diffusivity, radius, strength, boundary_radius):
     """w(r, t) inside the held disk; the same construction as the unbounded case."""
     return moisture_from_temperature(
-        lambda k: finite_cylinder_temperature_rise(r, t, k, radius, strength, boundary_radius),
-        thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity)
+        lambda k: finite_cylinder_temperature_rise(r, t, diffusivity=k, radius=radius, strength=strength,
+                                                   boundary_radius=boundary_radius),
+        thermal_diffusivity=thermal_diffusivity, moisture_diffusivity=moisture_diffusivity,
+        thermal_moisture_diffusivity=thermal_moisture_diffusivity)

@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle, Rectangle, Wedge  # noqa: E402
 
-from . import exact  # noqa: E402
+from . import exact, scenes  # noqa: E402
 from .io import read  # noqa: E402
 from .scenario import scenario_from_json  # noqa: E402
 
@@ -104,10 +104,10 @@ def rod(run_nc, output) -> None:
         step = max(1, int(0.05 / float(ds.attrs["spacing_used"])))
         for k, t in enumerate(ds.time.values):
             theta = ds.temperature.values[k, order] - sc.initial.temperature
-            ex = exact.rod_temperature_rise(x, t, m.thermal_diffusivity, s.half_width, s.strength)
+            ex = exact.rod_temperature_rise(x, t, diffusivity=m.thermal_diffusivity, half_width=s.half_width,
+                                            strength=s.strength)
             err = float(ds.temperature_error_l2.values[k])
-            line, = top.plot(dense, exact.rod_temperature_rise(dense, t, m.thermal_diffusivity, s.half_width,
-                                                               s.strength) + sc.initial.temperature, "-")
+            line, = top.plot(dense, scenes.exact_solution(sc, dense, t)[0] + sc.initial.temperature, "-")
             top.plot(x[show][::step], (theta + sc.initial.temperature)[show][::step], "o", mfc="none",
                      color=line.get_color(), label=f"t = {t:g} s  (relative L2 error {err:.1e})")
             bottom.plot(x[show], (theta - ex)[show], "-", color=line.get_color())
@@ -145,11 +145,7 @@ def radial_means(ds, name) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _exact_cylinder(sc, ds, r, t):
-    m, s = sc.material, sc.source
-    b = float(ds.attrs["exact_boundary_radius"])
-    theta = exact.finite_cylinder_temperature_rise(r, t, m.thermal_diffusivity, s.radius, s.strength, b)
-    w = exact.finite_cylinder_moisture_change(r, t, m.thermal_diffusivity, m.moisture_diffusivity,
-                                              m.thermal_moisture_diffusivity, s.radius, s.strength, b)
+    theta, w = scenes.exact_solution(sc, r, t, float(ds.attrs["exact_boundary_radius"]))
     return theta + sc.initial.temperature, w + sc.initial.moisture
 
 

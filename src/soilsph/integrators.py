@@ -327,7 +327,8 @@ class Krylov(Integrator):
             if not sy.has_moisture:
                 return thermal, None
             return thermal, exact.moisture_from_temperature(
-                theta_of, sy.thermal_diffusivity, sy.moisture_diffusivity, sy.thermal_moisture_diffusivity)
+                theta_of, thermal_diffusivity=sy.thermal_diffusivity, moisture_diffusivity=sy.moisture_diffusivity,
+                thermal_moisture_diffusivity=sy.thermal_moisture_diffusivity)
 
         # Pass 1: grow T until the trailing coefficients are negligible for every output.
         alphas, betas = [], []

@@ -38,6 +38,22 @@ def boundary_radius(scenario: Cylinder, particles: geometry.Particles) -> float:
     return scenario.domain.radius + 0.5 * particles.spacing
 
 
+def exact_solution(scenario: Rod | Cylinder, where: np.ndarray, t: float, boundary: float | None = None):
+    """Exact theta (K) and w (or None) at time t, at positions ``where`` (x on the rod, m;
+    r on the cylinder, m, in the disk held at its initial state at ``boundary``, m)."""
+    m, src = scenario.material, scenario.source
+    if isinstance(scenario, Rod):
+        return exact.rod_temperature_rise(where, t, diffusivity=m.thermal_diffusivity, half_width=src.half_width,
+                                          strength=src.strength), None
+    theta = exact.finite_cylinder_temperature_rise(where, t, diffusivity=m.thermal_diffusivity, radius=src.radius,
+                                                   strength=src.strength, boundary_radius=boundary)
+    w = exact.finite_cylinder_moisture_change(
+        where, t, thermal_diffusivity=m.thermal_diffusivity, moisture_diffusivity=m.moisture_diffusivity,
+        thermal_moisture_diffusivity=m.thermal_moisture_diffusivity, radius=src.radius, strength=src.strength,
+        boundary_radius=boundary)
+    return theta, w
+
+
 def exact_fields(scenario: Rod | Cylinder, particles: geometry.Particles, t: float):
     """Exact theta (K) and w (or None) at the domain particles at time t.
 
@@ -45,17 +61,10 @@ def exact_fields(scenario: Rod | Cylinder, particles: geometry.Particles, t: flo
     initial state at ``boundary_radius`` (Fourier-Bessel), which is the problem the
     particles pose; it equals the unbounded-plane solution until heat reaches the edge.
     """
-    m, src = scenario.material, scenario.source
-    r = particles.radius[: particles.n_inner]
+    n = particles.n_inner
     if isinstance(scenario, Rod):
-        x = particles.position[: particles.n_inner, 0]
-        return exact.rod_temperature_rise(x, t, m.thermal_diffusivity, src.half_width, src.strength), None
-    b = boundary_radius(scenario, particles)
-    theta = exact.finite_cylinder_temperature_rise(r, t, m.thermal_diffusivity, src.radius, src.strength, b)
-    w = exact.finite_cylinder_moisture_change(
-        r, t, m.thermal_diffusivity, m.moisture_diffusivity, m.thermal_moisture_diffusivity,
-        src.radius, src.strength, b)
-    return theta, w
+        return exact_solution(scenario, particles.position[:n, 0], t)
+    return exact_solution(scenario, particles.radius[:n], t, boundary_radius(scenario, particles))
 
 
 def error_region(scenario: Rod | Cylinder, particles: geometry.Particles) -> np.ndarray:
