@@ -65,3 +65,23 @@ def test_inadmissible_moisture_warns_once_and_is_recorded():
 def test_admissible_run_records_nothing():
     ds = simulate(parse_scenario(catalogue._base()))
     assert not ds.moisture_inadmissible.values.any()
+
+
+def test_report_rows_put_the_error_in_the_error_column_and_memory_in_the_note():
+    import xarray as xr
+
+    case = next(c for c in CASES if c.heavy)
+    ds = xr.Dataset({"temperature_error_l2": ("time", [4e-3, 5.23e-3])},
+                    attrs={"peak_memory": 581.0 * 999_328, "particles": 999_328})
+    ok, error, note = case.check(ds, None)
+    assert ok and error == 5.23e-3
+    assert "581 B per particle" in note and "999,328 particles" in note
+    row = catalogue.report([catalogue.Outcome(case, "runs", ok, float("inf"), error, note, 1.0)]).splitlines()[-1]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[5] == "5.23e-03" and "B per particle" in cells[7]
+
+
+def test_a_bar_in_a_note_does_not_split_the_row():
+    case = CASES[0]
+    row = catalogue.report([catalogue.Outcome(case, "runs", True, 1.0, 0.0, "max |w| = 0", 1.0)]).splitlines()[-1]
+    assert row.replace("\\|", "").count("|") == 9

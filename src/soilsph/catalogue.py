@@ -90,15 +90,17 @@ def _linear_in_strength(ds, sc):
     dev_w = np.abs((ds.moisture.values - 0.25) / ratio - (small.moisture.values - 0.25)).max()
     scale = np.abs(small.temperature.values - 20.0).max()
     rel = float(max(dev_t / scale, dev_w / np.abs(small.moisture.values - 0.25).max()))
-    return rel < 1e-12, rel, f"relative deviation from linear scaling {rel:.1e}"
+    # The error column is against the exact solution; linearity is what is checked.
+    error = max(float(ds.temperature_error_l2.max()), float(ds.moisture_error_l2.max()))
+    return rel < 1e-12, error, f"relative deviation from linear scaling {rel:.1e}"
 
 
 def _memory_per_particle(ds, sc):
     peak, n = float(ds.attrs["peak_memory"]), int(ds.attrs["particles"])
     error = float(ds.temperature_error_l2.max())
     ok = peak < 8 * 2**30  # well within the 24 GiB machine
-    return ok and error < 1e-2, peak / n, (
-        f"{n:,} particles, peak {peak / n:.0f} B per particle ({peak / 2**30:.2f} GiB); theta error {error:.2e}")
+    return ok and error < 1e-2, error, (
+        f"{n:,} particles, peak memory {peak / n:,.0f} B per particle ({peak / 2**30:.2f} GiB); theta {error:.2e}")
 
 
 def _steady_state(ds, sc):
@@ -152,12 +154,12 @@ def cases() -> list[Case]:
     for integ in ("trbdf2", "rkl2"):
         out.append(Case(6, f"{integ}, step 1 % above the explicit limit", _base(time={"integrator": integ}),
                         "runs", ACCURATE, 1.01))
+    out.append(Case(7, "source narrower than two spacings", _base(particles={"spacing": 0.6}, domain={"radius": 5.0}),
+                    "refused"))
     # 1e6 particles: R/10 on a 28.2 m disk, two days, exact in time.
     out.append(Case(8, "a million particles (krylov, 2 days)",
                     _base(domain={"radius": 28.2}, time={"integrator": "krylov"}), "runs",
                     _memory_per_particle, heavy=True))
-    out.append(Case(7, "source narrower than two spacings", _base(particles={"spacing": 0.6}, domain={"radius": 5.0}),
-                    "refused"))
     return out
 
 
@@ -198,13 +200,16 @@ def run_case(case: Case) -> Outcome:
 
 def report(outcomes: list[Outcome]) -> str:
     lines = ["# Stability catalogue", "",
-             "Each row is one case of `soilsph.catalogue`; `expected` is what must happen.", "",
+             "Each row is one case of `soilsph.catalogue`; `expected` is what must happen. `error vs exact` is "
+             "the largest relative L2 error of theta or w over the output times against the exact solution "
+             "(the steady state for case 5); where the exact change is zero everywhere (D_T = 0, phi = 0) it is "
+             "the largest absolute change.", "",
              "| # | case | step (s) | expected | outcome | error vs exact | pass | note |",
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for o in outcomes:
         step = "auto" if o.step is None else ("none" if not np.isfinite(o.step) else f"{o.step:.4g}")
         err = "" if o.error is None else f"{o.error:.2e}"
-        note = o.note.replace("|", "/")
+        note = o.note.replace("|", "\\|")  # a bare bar would end the table cell
         lines.append(f"| {o.case.number} | {o.case.title} | {step} | {o.case.expect} | {o.outcome} | {err} | "
                      f"{'yes' if o.passed else 'NO'} | {note} |")
     return "\n".join(lines) + "\n"
