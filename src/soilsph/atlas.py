@@ -15,6 +15,7 @@ import numpy as np
 import xarray as xr
 
 from .io import read, write
+from .labels import format_count, format_time
 from .scenario import load_scenario
 
 #: Sweep parameter -> scenario field it overrides.
@@ -37,6 +38,7 @@ RUN_FIGURES = {
     "steps": ("1", "time steps (Krylov: basis vectors)"),
     "operator_applications": ("1", "applications of the SPH operator to one field"),
 }
+COUNTS = ("particles", "steps", "operator_applications")
 ERRORS = ["temperature_error_l2", "temperature_error_max", "moisture_error_l2", "moisture_error_max"]
 
 
@@ -94,23 +96,22 @@ def gather(files, sweep: dict) -> xr.Dataset:
     index = {point_name(p): tuple(vary[n].index(p[n]) for n in names) for p in points(sweep)}
     first = read(files[0])
     times = first.time.values
+    errors = [e for e in ERRORS if e in first]  # a heat-only scene has no moisture errors
     data = {}
-    for name in ERRORS:
+    for name in errors:
         data[name] = np.full(shape + [len(times)], np.nan)
     for name in RUN_FIGURES:
         data[name] = np.full(shape, np.nan)
     for path in files:
         ds = read(path)
         at = index[ds.attrs["sweep_point"]]
-        for name in ERRORS:
-            if name in ds:
-                data[name][at] = ds[name].values
+        for name in errors:
+            data[name][at] = ds[name].values
         for name in RUN_FIGURES:
             data[name][at] = float(ds.attrs[name])
     out = xr.Dataset(coords={**coords, "time": ("time", times, first.time.attrs)})
-    for name in ERRORS:
-        out[name] = (names + ["time"], data[name], {k: first[name].attrs[k] for k in ("units", "long_name")}
-                     if name in first else {"units": "1", "long_name": name.replace("_", " ")})
+    for name in errors:
+        out[name] = (names + ["time"], data[name], first[name].attrs)
     for name, (units, meaning) in RUN_FIGURES.items():
         out[name] = (names, data[name], {"units": units, "long_name": meaning})
     out.attrs = {"Conventions": "CF-1.8", "title": f"soilsph sweep {sweep.get('name', '')}",
@@ -120,25 +121,35 @@ def gather(files, sweep: dict) -> xr.Dataset:
 
 
 def table(ds: xr.Dataset) -> tuple[str, str]:
-    """The gathered sweep as (CSV, Markdown), one row per point, errors at the last time."""
+    """The gathered sweep as (CSV, Markdown), one row per point, errors at the last time.
+
+    The CSV is for programs (plain integers); the Markdown for people (counts with
+    thousands separators, the time in a unit that suits it).  A column with no value at
+    any point is left out of both.
+    """
     names = [d for d in ds.dims if d != "time"]
     last = ds.isel(time=-1)
-    cols = names + [e for e in ERRORS if e in ds] + list(RUN_FIGURES)
-    rows = []
+    errors = [e for e in ERRORS if e in ds and np.isfinite(last[e]).any()]
+    cols = names + errors + list(RUN_FIGURES)
+    csv_rows, md_rows = [], []
     for combo in itertools.product(*(range(ds.sizes[n]) for n in names)):
         sel = last.isel(dict(zip(names, combo)))
         if np.isnan(float(sel["solve_wall_time"])):
             continue
-        row = [str(sel[n].values) for n in names]
-        row += [f"{float(sel[e]):.3e}" for e in ERRORS if e in ds]
-        row += [f"{float(sel[f]):.4g}" for f in RUN_FIGURES]
-        rows.append(row)
-    csv = "\n".join([",".join(cols)] + [",".join(r) for r in rows]) + "\n"
+        common = [str(sel[n].values) for n in names] + [f"{float(sel[e]):.3e}" for e in errors]
+        csv_rows.append(common + _run_cells(sel, lambda n: str(int(n))))
+        md_rows.append(common + _run_cells(sel, format_count))
+    csv = "\n".join([",".join(cols)] + [",".join(r) for r in csv_rows]) + "\n"
     t_last = float(ds.time[-1])
-    md = [f"Errors at t = {t_last:g} s ({ds.attrs['error_region']}); wall times on this machine.", "",
+    md = [f"Errors at t = {format_time(t_last)} ({ds.attrs['error_region']}); wall times (s) on this machine.", "",
           "| " + " | ".join(cols) + " |", "|" + " --- |" * len(cols)]
-    md += ["| " + " | ".join(r) + " |" for r in rows]
+    md += ["| " + " | ".join(r) + " |" for r in md_rows]
     return csv, "\n".join(md) + "\n"
+
+
+def _run_cells(sel: xr.Dataset, count) -> list[str]:
+    """One point's run figures: counts through ``count``, wall times to three digits."""
+    return [count(sel[f]) if f in COUNTS else f"{float(sel[f]):.3g}" for f in RUN_FIGURES]
 
 
 def write_gathered(files, sweep: dict, out_nc, out_csv, out_md) -> None:
