@@ -24,6 +24,7 @@ def rod_sweep(tmp_path_factory):
 
 def test_a_heat_only_sweep_gathers_no_moisture(rod_sweep):
     assert not [v for v in rod_sweep.data_vars if v.startswith("moisture")]
+    assert "comment" in rod_sweep.temperature_error_l2.attrs  # the definition travels with it
 
 
 def test_tables_have_only_columns_with_data_and_integer_counts(rod_sweep):

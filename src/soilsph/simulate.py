@@ -15,6 +15,7 @@ import xarray as xr
 from . import __version__, loops, scenes
 from .geometry import Particles
 from .integrators import INTEGRATORS, Integrator, State
+from .labels import format_count, format_time
 from .operator import Operator, assemble
 from .scenario import Cylinder, Rod
 from .system import LinearSystem, StabilityError
@@ -191,29 +192,28 @@ def _dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) 
         if outside.any():
             k = int(np.argmax(outside.any(axis=1)))
             warnings.warn(
-                f"volumetric water content leaves [0, 1] at t = {times[k]:.6g} s on "
-                f"{int(outside[k].sum())} particles (range {moisture[k].min():.4g} to {moisture[k].max():.4g}); "
+                f"volumetric water content leaves [0, 1] at t = {format_time(times[k])} ({times[k]:.6g} s) on "
+                f"{format_count(outside[k].sum())} particles (range {moisture[k].min():.4g} to {moisture[k].max():.4g}); "
                 "recorded in 'moisture_inadmissible'",
                 InadmissibleMoistureWarning, stacklevel=3)
 
-    # Errors against the exact solution, per output time, over the scene's error region.
+    # The exact fields are stored beside the numerical ones, so a reader compares without
+    # recomputing them; the errors are taken over the scene's error region.
+    exact = [scenes.exact_fields(sc, parts, t) for t in times]
+    changes = {"temperature": (theta, np.array([e[0] for e in exact]), sc.initial.temperature)}
+    if w is not None:
+        changes["moisture"] = (w, np.array([e[1] for e in exact]), sc.initial.moisture)
     region = scenes.error_region(sc, parts)
     vol = parts.volume[:n][region]
-    errors = {key: np.empty(len(times)) for key in ("theta_l2", "theta_max", "w_l2", "w_max")}
-    for k, t in enumerate(times):
-        th_ex, w_ex = scenes.exact_fields(sc, parts, t)
-        errors["theta_l2"][k], errors["theta_max"][k] = scenes.relative_errors(theta[k][region], th_ex[region], vol)
-        if w is not None:
-            errors["w_l2"][k], errors["w_max"][k] = scenes.relative_errors(w[k][region], w_ex[region], vol)
     where = ("|x| <= %g m" % (scenes.ROD_ERROR_HALF_WIDTHS * sc.source.half_width) if sc.dimension == 1
              else "r <= %g m" % (scenes.CYLINDER_ERROR_RADII * sc.source.radius))
-    err_names = [("temperature", "theta")] + ([("moisture", "w")] if w is not None else [])
-    for long, short in err_names:
-        for norm, label in (("l2", "relative L2 (volume-weighted)"), ("max", "relative max")):
-            data[f"{long}_error_{norm}"] = ("time", errors[f"{short}_{norm}"], {
-                "units": "1",
-                "long_name": f"{label} error of the {long} change against the exact solution, {where}",
-            })
+    for field, (numeric, exact_change, initial) in changes.items():
+        data[f"{field}_exact"] = (dims(f"{field}_exact"), initial + exact_change, attrs(f"{field}_exact"))
+        errors = np.array([scenes.relative_errors(numeric[k][region], exact_change[k][region], vol)
+                           for k in range(len(times))])
+        for column, norm in enumerate(("l2", "max")):
+            name = f"{field}_error_{norm}"
+            data[name] = (dims(name), errors[:, column], attrs(name, region=where))
     ds = xr.Dataset(data_vars=data, coords=coords)
     ds.attrs = {
         **_provenance(sc),

@@ -15,12 +15,32 @@ class Variable:
     units: str
     long_name: str
     standard_name: str | None = None
+    comment: str | None = None  # may name {region}: the error region, filled in per scene
 
-    def attrs(self) -> dict[str, str]:
+    def attrs(self, **context: str) -> dict[str, str]:
         out = {"units": self.units, "long_name": self.long_name}
         if self.standard_name:
             out["standard_name"] = self.standard_name
+        if self.comment:
+            out["comment"] = self.comment.format(**context)
         return out
+
+
+def _error(field: str, symbol: str, norm: str) -> Variable:
+    """A relative error of ``field``'s change against the exact solution, per output time."""
+    change = {"theta": "theta = temperature - T0 and theta* = temperature_exact - T0",
+              "w": "w = moisture - initial and w* = moisture_exact - initial"}[symbol]
+    if norm == "l2":
+        name = "relative L2 (volume-weighted)"
+        formula = (f"sqrt(sum_i V_i ({symbol}_i - {symbol}*_i)^2) / sqrt(sum_i V_i {symbol}*_i^2), "
+                   "V_i the particle volume,")
+    else:
+        name = "relative max"
+        formula = f"max_i |{symbol}_i - {symbol}*_i| / max_i |{symbol}*_i|"
+    return Variable(("time",), "1", f"{name} error of the {field} change against the exact solution",
+                    comment=f"{formula} over the particles i with {{region}} (attribute error_region); "
+                            f"{change}; the numerator alone where {symbol}* is "
+                            "zero on every particle")
 
 
 VARIABLES: dict[str, Variable] = {
@@ -36,11 +56,21 @@ VARIABLES: dict[str, Variable] = {
     "moisture_inadmissible": Variable(
         ("time", "particle"), "1", "1 where the volumetric water content lies outside [0, 1]"
     ),
+    "temperature_exact": Variable(
+        ("time", "particle"), "degC", "soil temperature by the exact solution at the particle, T0 + theta*",
+        comment="soilsph.exact: the rod's unbounded line; the cylinder's disk held at its initial state "
+                "from the radius in attribute exact_boundary_radius"),
+    "moisture_exact": Variable(
+        ("time", "particle"), "1", "volumetric water content by the exact solution at the particle, initial + w*",
+        comment="soilsph.exact: the disk held at its initial state from the radius in attribute "
+                "exact_boundary_radius"),
+    **{f"{field}_error_{norm}": _error(field, symbol, norm)
+       for field, symbol in (("temperature", "theta"), ("moisture", "w")) for norm in ("l2", "max")},
 }
 
 
-def attrs(name: str) -> dict[str, str]:
-    return VARIABLES[name].attrs()
+def attrs(name: str, **context: str) -> dict[str, str]:
+    return VARIABLES[name].attrs(**context)
 
 
 def dims(name: str) -> tuple[str, ...]:
