@@ -1,10 +1,11 @@
-"""The driver's dataset: the exact solution stored beside the numerical one, and the error
-variables' definitions."""
+"""The driver's dataset: the exact solution stored beside the numerical one, the error
+variables' definitions, and progress reported in what each integrator advances."""
 
 import numpy as np
 import pytest
 
 from soilsph import exact, simulate
+from soilsph.simulate import _Progress
 
 from conftest import cylinder, rod
 
@@ -63,3 +64,45 @@ def test_stored_errors_follow_from_the_stored_exact_fields(cylinder_run):
         comment = ds[f"{field}_error_l2"].attrs["comment"]
         assert "sum_i V_i" in comment and "r <= 2 m" in comment and f"{field}_exact" in comment
         assert "max_i" in ds[f"{field}_error_max"].attrs["comment"]
+
+
+class _Recorder:
+    """Stands in for tqdm: what a bar was opened with and where it got to."""
+
+    def __init__(self, opened, stage, total, unit):
+        self.n = 0
+        opened.append(self)
+        self.stage, self.total, self.unit, self.updates = stage, total, unit, []
+
+    def update(self, dn):
+        self.n += dn
+        self.updates.append(self.n)
+
+    def close(self):
+        pass
+
+
+@pytest.fixture
+def bars(monkeypatch):
+    opened = []
+    monkeypatch.setattr(_Progress, "_open", staticmethod(lambda *a: _Recorder(opened, *a)))
+    return opened
+
+
+def test_krylov_progress_counts_basis_vectors_not_simulated_time(bars):
+    sc = cylinder(domain={"radius": 1.5}, particles={"spacing": 0.1},
+                  time={"end": 864000.0, "outputs": [21600.0, 864000.0], "integrator": "krylov"})
+    ds = simulate(sc, progress=True)
+    build, total = bars
+    assert [b.unit for b in bars] == [" vectors", " vectors"]
+    assert build.total is None  # when the basis converges is not known ahead: no estimate
+    assert total.total == ds.attrs["steps"] and total.n == ds.attrs["steps"]
+    assert build.n >= ds.attrs["steps"]
+
+
+def test_time_steppers_progress_in_simulated_time(bars):
+    sc = cylinder(domain={"radius": 1.5}, particles={"spacing": 0.1},
+                  time={"end": 86400.0, "outputs": [43200.0, 86400.0], "integrator": "euler"})
+    simulate(sc, progress=True)
+    (bar,) = bars
+    assert bar.unit == "s(sim)" and bar.total == 86400.0 and bar.n == pytest.approx(86400.0)

@@ -34,6 +34,9 @@ def _segments(t0: float, t1: float, step: float) -> tuple[int, float]:
 class Integrator:
     name = ""
     explicit = False
+    #: Whether the run's progress is simulated time (the time steppers), or, for a scheme
+    #: that reaches every output only at its end, its own work, reported to ``work_done``.
+    advances_in_time = True
 
     def __init__(self, system: LinearSystem, step: float | None):
         self.system = system
@@ -41,7 +44,12 @@ class Integrator:
         self.operator_applications = 0
         self.linear_solves = 0  # LU solves of the implicit schemes, counted apart
         self.steps = 0
+        self.work_done = None  # callable(stage, done, total or None), set by whoever shows progress
         self.check()
+
+    def _work(self, stage: str, done: int, total: int | None) -> None:
+        if self.work_done is not None:
+            self.work_done(stage, done, total)
 
     def default_step(self) -> float:
         raise NotImplementedError
@@ -283,6 +291,7 @@ class Krylov(Integrator):
     """
 
     name = "krylov"
+    advances_in_time = False
     tolerance = 1e-10  # relative size of the next basis coefficient at which to stop
     most = 20000
 
@@ -335,6 +344,7 @@ class Krylov(Integrator):
         check = 32
         for k, _, alpha, beta in lanczos(sy.operator, start):
             self.operator_applications += 1
+            self._work("building the Krylov basis", k + 1, None)  # when it converges is not known ahead
             alphas.append(alpha)
             betas.append(beta)
             if k + 1 < check and beta != 0.0:
@@ -352,6 +362,7 @@ class Krylov(Integrator):
         # Pass 2: rebuild the same basis and sum it, then return to the theta variables.
         for k, v, _, _ in lanczos(sy.operator, start):
             self.operator_applications += 1
+            self._work("summing the Krylov basis", k + 1, n_basis)
             for j in range(n_out):
                 theta_out[j] += (beta0 * thermal[j][k]) * v
                 if moist is not None:

@@ -102,8 +102,42 @@ class _Guard:
                 f"{bad}; the explicit stability limit is {limit:.6g} s"
             )
         if self.progress is not None:
-            self.progress.update(t - self.last_t)
+            self.progress.simulated(t - self.last_t)
         self.last_t = t
+
+
+class _Progress:
+    """A progress bar on stderr, in what the integrator advances: simulated time for the
+    time steppers; for Krylov, which reaches the outputs only at its end, basis vectors,
+    first built (a count without an estimate: when the basis converges is not known
+    ahead) and then summed (towards a known total)."""
+
+    def __init__(self, integrator: Integrator, t_end: float):
+        self.in_time = integrator.advances_in_time
+        self.stage = None
+        self.bar = self._open(None, t_end, "s(sim)") if self.in_time else None
+        if not self.in_time:
+            integrator.work_done = self.work
+
+    @staticmethod
+    def _open(stage, total, unit):
+        from tqdm import tqdm
+
+        return tqdm(desc=stage, total=total, unit=unit, delay=3.0, leave=False, dynamic_ncols=True)
+
+    def simulated(self, dt: float) -> None:
+        if self.in_time:
+            self.bar.update(dt)
+
+    def work(self, stage: str, done: int, total: int | None) -> None:
+        if stage != self.stage:  # a new bar per stage: each gets its own rate and delay
+            self.close()
+            self.stage, self.bar = stage, self._open(stage, total, " vectors")
+        self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | None = None) -> xr.Dataset:
@@ -117,11 +151,7 @@ def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | 
     theta_out = np.empty((len(outputs), n))
     w_out = np.empty((len(outputs), n)) if scenario.has_moisture else None
 
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=outputs[-1], unit="s(sim)", delay=3.0, leave=False, dynamic_ncols=True)
+    bar = _Progress(integrator, outputs[-1]) if progress else None
     guard = _Guard(engine, integrator, bar)
     solve = 0.0
     try:
