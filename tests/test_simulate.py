@@ -106,3 +106,24 @@ def test_time_steppers_progress_in_simulated_time(bars):
     simulate(sc, progress=True)
     (bar,) = bars
     assert bar.unit == "s(sim)" and bar.total == 86400.0 and bar.n == pytest.approx(86400.0)
+
+
+def test_rkl2_default_step_is_accurate_from_the_first_output():
+    # 100 explicit limits alone made the first quarter day one step, 4e-2 wrong in theta.
+    outputs = [21600.0, 43200.0, 86400.0, 432000.0]
+    base = dict(domain={"radius": 2.0}, particles={"spacing": 0.1})
+    sc = cylinder(**base, time={"end": outputs[-1], "outputs": outputs, "integrator": "rkl2"})
+    ds = simulate(sc)
+    ref = simulate(cylinder(**base, time={"end": outputs[-1], "outputs": outputs, "integrator": "krylov"}))
+    v = ds.volume.values
+    for field, base_value, bound in (("temperature", 20.0, 1e-3), ("moisture", 0.25, 5e-3)):
+        num, exact_in_time = ds[field].values - base_value, ref[field].values - base_value
+        err = np.sqrt(np.sum(v * (num - exact_in_time) ** 2, axis=1) / np.sum(v * exact_in_time**2, axis=1))
+        assert err.max() < bound, (field, err)
+    assert ds.attrs["steps"] >= 16 * len(outputs)
+
+
+def test_rkl2_given_step_is_taken_as_given():
+    sc = cylinder(domain={"radius": 1.5}, particles={"spacing": 0.1},
+                  time={"end": 86400.0, "outputs": [86400.0], "integrator": "rkl2", "step": 86400.0})
+    assert simulate(sc).attrs["steps"] == 1

@@ -211,11 +211,23 @@ class RKL2(Integrator):
 
     s stages are stable up to dt = (s^2 + s - 2) / 4 times the explicit Euler limit, so
     the stage count follows from the step and the spectral bound.
+
+    With no step given, stability would allow any step, and accuracy sets it: at most 100
+    explicit limits, and at least ``steps_per_output`` steps in every output interval.
+    The limits alone left one step for the cylinder's first quarter day, and time errors
+    of 4e-2 for theta and 0.2 for w; 16 steps per interval keep them near 1e-4 and 1e-3
+    from the first output on (against Krylov, R/5 and R/10, 0.25 to 10 days), below the
+    spatial error at the paper's resolution.
     """
 
     name = "rkl2"
     explicit = True
     safety = 0.9  # fraction of the stage polynomial's stability interval used
+    steps_per_output = 16
+
+    def __init__(self, system, step):
+        super().__init__(system, step)
+        self.step_given = step is not None
 
     def default_step(self):
         return 100.0 * self.system.explicit_step_limit()
@@ -238,7 +250,8 @@ class RKL2(Integrator):
         self.operator_applications += 1
 
     def advance(self, state, t0, t1, chunk_done=None):
-        n, dt = _segments(t0, t1, self.step)
+        step = self.step if self.step_given else min(self.step, (t1 - t0) / self.steps_per_output)
+        n, dt = _segments(t0, t1, step)
         s = self.stages(dt)
         fields = [state.theta] + ([state.w] if state.w is not None else [])
         nf = len(fields)
