@@ -76,3 +76,19 @@ def test_console_script_is_installed(small_rod, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "soilsph.cli", "validate", str(small_rod)],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_version_prints_name_and_version(capsys):
+    from soilsph import __version__
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert capsys.readouterr().out == f"soilsph {__version__}\n"
+
+
+def test_help_is_plain_text(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert "``" not in out and "--version" in out

@@ -12,6 +12,7 @@ import sys
 import warnings
 from pathlib import Path
 
+from . import __version__
 from .scenario import ScenarioError, json_schema, load_scenario
 from .system import StabilityError
 
@@ -84,7 +85,10 @@ def _schema(args) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="soilsph", description=__doc__.splitlines()[0])
+    # Plain words: argparse prints them as they are, so the docstring's ``markup`` would show.
+    p = argparse.ArgumentParser(prog="soilsph", description="Heat and moisture in soil by SPH (Chen & Bai 2015): "
+                                "run scenarios, sweeps and figures.")
+    p.add_argument("--version", action="version", version=f"soilsph {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scenario and write its NetCDF result")
     run.add_argument("scenario", help="scenario YAML file")
