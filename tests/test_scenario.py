@@ -120,6 +120,15 @@ def test_bad_files_give_one_line(tmp_path):
     assert "\n" not in str(info.value)
 
 
+@pytest.mark.parametrize("text, line", [("scene: cylinder\nsource: {radius: 1\n", 2), ("a: 1\nb: [\n", 2),
+                                        ("a: 1\n  b: 2\nc: 3\n", 2)])
+def test_bad_yaml_names_a_line_the_file_has(tmp_path, text, line):
+    broken = tmp_path / "broken.yaml"
+    broken.write_text(text)
+    with pytest.raises(ScenarioError, match=rf"not valid YAML at line {line}$"):
+        load_scenario(broken)
+
+
 def test_schema_is_json_and_forbids_extra_keys():
     schema = json.loads(json.dumps(json_schema()))
     assert schema["$defs"]["Rod"]["additionalProperties"] is False

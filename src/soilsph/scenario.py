@@ -239,7 +239,8 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Rod |
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark else ""
+        # At an unexpected end of file PyYAML marks the line after the last one.
+        where = f" at line {min(mark.line + 1, max(1, len(text.splitlines())))}" if mark else ""
         raise ScenarioError(f"{path}: not valid YAML{where}") from None
     if not isinstance(data, dict):
         raise ScenarioError(f"{path}: a scenario is a mapping with a 'scene' key")
