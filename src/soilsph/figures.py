@@ -1,7 +1,9 @@
 """The paper's figures (2-5, 7-10), each drawn from NetCDF files; never calls the engine.
 
 Each function takes the NetCDF paths it reads and ``output`` (a .png path; a .pdf is
-written beside it).  Exact solutions come from ``soilsph.exact``.
+written beside it).  The exact solution at the particles is read from the file
+(``temperature_exact``, ``moisture_exact``); dense exact curves come from ``soilsph.exact``
+through ``soilsph.scenes``.  Legends sit outside the axes, so they never cover data.
 """
 
 from __future__ import annotations
@@ -13,16 +15,18 @@ import matplotlib
 matplotlib.use("Agg")  # files only: figures are drawn on machines without a screen
 
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.colors  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle, Rectangle, Wedge  # noqa: E402
 
-from . import exact, scenes  # noqa: E402
+from . import scenes  # noqa: E402
 from .io import read  # noqa: E402
+from .labels import format_time, time_unit  # noqa: E402
 from .scenario import scenario_from_json  # noqa: E402
 
 STYLE = Path(__file__).with_name("soilsph.mplstyle")
-DAY = 86400.0
 
 
 def _save(fig, output) -> None:
@@ -36,6 +40,11 @@ def _save(fig, output) -> None:
 def _open(path):
     ds = read(path)
     return ds, scenario_from_json(ds.attrs["scenario"])
+
+
+def _legend_right(ax, **kw):
+    """The legend beside the axes, top-aligned (the saved figure's tight box includes it)."""
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kw)
 
 
 # -- figures 2-4: the arrangements ----------------------------------------------------------
@@ -83,7 +92,7 @@ def arrangement(particles_nc, output) -> None:
         n = _ARRANGEMENT_FIGURE.get(kind, 0)
         ax.set_title(f"Fig. {n}: {kind} arrangement, spacing {spacing:g} m (R/{radius / spacing:.0f})\n"
                      f"source by particle centres covers {covered / (np.pi * radius**2):.2%} of the circle's area")
-        ax.legend(loc="upper right", fontsize=7, frameon=True, framealpha=0.9)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, fontsize=8)
         _save(fig, output)
 
 
@@ -99,18 +108,17 @@ def rod(run_nc, output) -> None:
     show = np.abs(x) <= 1.5
     m, s = sc.material, sc.source
     dense = np.linspace(-1.5, 1.5, 601)
+    unit = time_unit(ds.time.values)
     with plt.style.context(STYLE):
         fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.0, 6.4), sharex=True, height_ratios=[2, 1])
         step = max(1, int(0.05 / float(ds.attrs["spacing_used"])))
         for k, t in enumerate(ds.time.values):
-            theta = ds.temperature.values[k, order] - sc.initial.temperature
-            ex = exact.rod_temperature_rise(x, t, diffusivity=m.thermal_diffusivity, half_width=s.half_width,
-                                            strength=s.strength)
+            sph = ds.temperature.values[k, order]
             err = float(ds.temperature_error_l2.values[k])
             line, = top.plot(dense, scenes.exact_solution(sc, dense, t)[0] + sc.initial.temperature, "-")
-            top.plot(x[show][::step], (theta + sc.initial.temperature)[show][::step], "o", mfc="none",
-                     color=line.get_color(), label=f"t = {t:g} s  (relative L2 error {err:.1e})")
-            bottom.plot(x[show], (theta - ex)[show], "-", color=line.get_color())
+            top.plot(x[show][::step], sph[show][::step], "o", mfc="none", color=line.get_color(),
+                     label=f"t = {format_time(t, unit)}  (relative L2 error {err:.1e})")
+            bottom.plot(x[show], (sph - ds.temperature_exact.values[k, order])[show], "-", color=line.get_color())
         top.plot([], [], "k-", label="exact (lines)")
         top.plot([], [], "ko", mfc="none", label="SPH (markers)")
         top.axvspan(-s.half_width, s.half_width, color="0.9", zorder=0, label=f"source, {s.strength:g} K/s")
@@ -118,7 +126,7 @@ def rod(run_nc, output) -> None:
         top.set_title(f"Fig. 5: heated rod, SPH against the exact solution\n"
                       f"λ = {m.thermal_diffusivity:g} m²/s, spacing {ds.attrs['spacing_used']:g} m, "
                       f"step {ds.attrs['time_step']:g} s, {sc.particles.kernel} kernel")
-        top.legend(loc="upper left")
+        _legend_right(top)
         bottom.set_xlabel("x (m)")
         bottom.set_ylabel("SPH − exact (K)")
         bottom.axvspan(-s.half_width, s.half_width, color="0.9", zorder=0)
@@ -145,6 +153,7 @@ def radial_means(ds, name) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _exact_cylinder(sc, ds, r, t):
+    """Exact temperature (°C) and water content at radii ``r`` (m): the dense curves."""
     theta, w = scenes.exact_solution(sc, r, t, float(ds.attrs["exact_boundary_radius"]))
     return theta + sc.initial.temperature, w + sc.initial.moisture
 
@@ -156,11 +165,14 @@ def _pick_times(times, most=6):
     return sorted({int(np.argmin(np.abs(np.log(times / w)))) for w in wanted})
 
 
+INADMISSIBLE = "water content < 0: outside the model's validity"
+
+
 def _shade_inadmissible(ax):
     """Water content below 0 is outside the physics: the paper's linear model allows it."""
     low = ax.get_ylim()[0]
     if low < 0:
-        ax.axhspan(low, 0, color="#fddbc7", zorder=0, label="water content < 0: outside the model's validity")
+        ax.axhspan(low, 0, color="#fddbc7", zorder=0, label=INADMISSIBLE)
         ax.set_ylim(bottom=low)
 
 
@@ -177,6 +189,7 @@ _FIELD = {
     "temperature": ("temperature (°C)", 0, "temperature_error_l2", "Temperature"),
     "moisture": ("volumetric water content (–)", 1, "moisture_error_l2", "Volumetric water content"),
 }
+R_OVER_R = "r / R  (distance from the source centre / source radius)"
 
 
 def _caption(sc, ds):
@@ -190,25 +203,26 @@ def _caption(sc, ds):
 def _profiles(run_nc, output, name, number) -> None:
     ds, sc = _open(run_nc)
     label, which, err_name, what = _FIELD[name]
-    d = 2 * sc.source.radius
+    radius = sc.source.radius
     centre, values = radial_means(ds, name)
     dense = np.linspace(0, sc.domain.radius, 400)
+    unit = time_unit(ds.time.values)
     with plt.style.context(STYLE):
         fig, ax = plt.subplots()
         for k in _pick_times(ds.time.values):
             t = float(ds.time.values[k])
-            line, = ax.plot(dense / d, _exact_cylinder(sc, ds, dense, t)[which], "-")
-            ax.plot(centre[::2] / d, values[k, ::2], "o", mfc="none", color=line.get_color(),
-                    label=f"t = {t / DAY:g} d  (relative L2 error {float(ds[err_name][k]):.1e})")
+            line, = ax.plot(dense / radius, _exact_cylinder(sc, ds, dense, t)[which], "-")
+            ax.plot(centre[::2] / radius, values[k, ::2], "o", mfc="none", color=line.get_color(),
+                    label=f"t = {format_time(t, unit)}  (relative L2 error {float(ds[err_name][k]):.1e})")
         if name == "moisture":
             ax.axhline(sc.initial.moisture, color="0.5", linewidth=0.8, linestyle=":")
         _key(ax, name, "SPH ring means (markers)")
-        ax.axvline(0.5, color="0.6", linewidth=0.8, linestyle="--")
-        ax.text(0.5, ax.get_ylim()[1], " source edge", va="top", fontsize=8, color="0.4")
-        ax.set_xlabel("r / d  (distance from the source centre / source diameter)")
+        ax.axvline(1.0, color="0.6", linewidth=0.8, linestyle="--")
+        ax.text(1.0, ax.get_ylim()[1], " source edge", va="top", fontsize=8, color="0.4")
+        ax.set_xlabel(R_OVER_R)
         ax.set_ylabel(label)
         ax.set_title(f"Fig. {number}: {what} against distance at several times\n{_caption(sc, ds)}", fontsize=9)
-        ax.legend(loc="upper right")
+        _legend_right(ax)
         _save(fig, output)
 
 
@@ -227,30 +241,32 @@ def _histories(run_nc, output, name, number) -> None:
     ds, sc = _open(run_nc)
     label, which, _, what = _FIELD[name]
     radius = sc.source.radius
+    # SPH and the exact solution at the particles go through the same ring means and
+    # interpolation in r, so their difference is the SPH error alone.
     centre, values = radial_means(ds, name)
+    _, exact_values = radial_means(ds, f"{name}_exact")
     times = ds.time.values
     dense_t = np.geomspace(times[0], times[-1], 120)
+    seconds, _, unit_name = time_unit(times)
+    base = sc.initial.temperature if name == "temperature" else sc.initial.moisture
+    ratios = [ratio for ratio in HISTORY_RADII if ratio * radius <= sc.domain.radius]
+    ex_dense = np.array([_exact_cylinder(sc, ds, radius * np.array(ratios), t)[which] for t in dense_t])
     with plt.style.context(STYLE):
         fig, ax = plt.subplots()
-        for ratio in HISTORY_RADII:
+        for j, ratio in enumerate(ratios):
             r = ratio * radius
-            if r > sc.domain.radius:
-                continue
-            sph = np.array([np.interp(r, centre, values[k]) for k in range(len(times))])
-            ex_dense = np.array([_exact_cylinder(sc, ds, np.array([r]), t)[which][0] for t in dense_t])
-            ex = np.array([_exact_cylinder(sc, ds, np.array([r]), t)[which][0] for t in times])
-            base = sc.initial.temperature if name == "temperature" else sc.initial.moisture
-            scale = max(np.abs(ex - base).max(), 1e-300)
-            err = np.abs(sph - ex).max() / scale
-            line, = ax.plot(dense_t / DAY, ex_dense, "-")
-            ax.plot(times / DAY, sph, "o", mfc="none", color=line.get_color(),
+            sph = np.array([np.interp(r, centre, row) for row in values])
+            ex = np.array([np.interp(r, centre, row) for row in exact_values])
+            err = np.abs(sph - ex).max() / max(np.abs(ex - base).max(), 1e-300)
+            line, = ax.plot(dense_t / seconds, ex_dense[:, j], "-")
+            ax.plot(times / seconds, sph, "o", mfc="none", color=line.get_color(),
                     label=f"r/R = {ratio:g}  (max error {err:.1e} of the change)")
         _key(ax, name, "SPH, interpolated in r (markers)")
         ax.set_xscale("log")
-        ax.set_xlabel("time since the source was switched on (days)")
+        ax.set_xlabel(f"time since the source was switched on ({unit_name})")
         ax.set_ylabel(label)
         ax.set_title(f"Fig. {number}: {what} against time at several distances\n{_caption(sc, ds)}", fontsize=9)
-        ax.legend(loc="best")
+        _legend_right(ax)
         _save(fig, output)
 
 
@@ -265,47 +281,86 @@ def moisture_histories(run_nc, output) -> None:
 # -- the accuracy atlas ---------------------------------------------------------------------
 
 _MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*"]
+_LINESTYLES = ["-", "--", ":", "-."]
+_STYLED_BY_LINE = "rule"  # the paper's centre rule dashed, the volume fraction solid
 
 
 def _methods(ds):
-    """(label, selection) for every combination of the swept parameters other than spacing."""
+    """(label, selection, colour, linestyle) for every combination of the swept
+    parameters other than spacing, no two drawn alike: the source rule sets the line
+    style, the other parameters the colour (20 colours once 10 do not suffice; past 20,
+    further line styles)."""
     import itertools
 
     others = [d for d in ds.dims if d not in ("time", "spacing_ratio")]
-    for combo in itertools.product(*(ds[d].values for d in others)):
-        sel = dict(zip(others, combo))
-        label = ", ".join(f"{v}" for v in combo) or "engine"
-        yield label, sel
+    by_colour = [d for d in others if d != _STYLED_BY_LINE]
+    colour_combos = list(itertools.product(*(range(ds.sizes[d]) for d in by_colour)))
+    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    if len(colour_combos) > len(palette):
+        palette = [matplotlib.colors.to_hex(c) for c in plt.get_cmap("tab20").colors]
+    rounds = -(-len(colour_combos) // len(palette))  # colour rounds, each in its own line styles
+    for combo in itertools.product(*(range(ds.sizes[d]) for d in others)):
+        index = dict(zip(others, combo))
+        c = colour_combos.index(tuple(index[d] for d in by_colour))
+        style = index.get(_STYLED_BY_LINE, 0) * rounds + c // len(palette)
+        sel = {d: ds[d].values[i] for d, i in index.items()}
+        label = ", ".join(f"{v}".replace("_", " ") for v in sel.values()) or "engine"
+        yield label, sel, palette[c % len(palette)], _LINESTYLES[style % len(_LINESTYLES)]
+
+
+def _atlas_fields(ds):
+    return [f for f in ("temperature_error_l2", "moisture_error_l2") if f in ds and np.isfinite(ds[f]).any()]
+
+
+def _error_axes(ax, ds, field, xlabel):
+    """Log-log axes of one field's relative L2 error at the sweep's last output time."""
+    quantity = field.split("_")[0]
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(f"relative L2 error of the {quantity} change (–)")
+    ax.set_title(f"{quantity} at t = {format_time(float(ds.time[-1]))}, {ds.attrs['error_region']}", fontsize=10)
+
+
+def _sparse_log_labels(ax):
+    """On an x axis spanning about a decade, minor ticks and labels at 2 and 5 times a
+    power of ten only: the default labels 2, 3, 4 and 6 times it, and they collide."""
+    low, high = ax.get_xlim()
+    if np.log10(high / low) <= 1.5:
+        ax.xaxis.set_minor_locator(matplotlib.ticker.LogLocator(subs=(2.0, 5.0)))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.LogFormatterSciNotation(
+            labelOnlyBase=False, minor_thresholds=(np.inf, np.inf)))
+
+
+def _shared_legend(fig, handles, labels, panels):
+    """The panels share their series: one legend, below them."""
+    fig.legend(handles, labels, loc="outside lower center", ncol=panels + 1, fontsize=7)
 
 
 def work_precision(gathered_nc, output) -> None:
     """Error against solve wall time, one curve per method, one marker shape per spacing."""
     ds = read(gathered_nc)
     sc = scenario_from_json(ds.attrs["base_scenario"])
-    fields = [f for f in ("temperature_error_l2", "moisture_error_l2") if f in ds and np.isfinite(ds[f]).any()]
-    ratios = ds.spacing_ratio.values
-    t_last = float(ds.time[-1])
+    fields = _atlas_fields(ds)
     with plt.style.context(STYLE):
-        fig, axes = plt.subplots(1, len(fields), figsize=(6.0 * len(fields), 4.8), squeeze=False)
+        fig, axes = plt.subplots(1, len(fields), figsize=(5.2 * len(fields), 4.6), squeeze=False,
+                                 layout="constrained")
         for ax, field in zip(axes[0], fields):
-            for label, sel in _methods(ds):
+            for label, sel, colour, linestyle in _methods(ds):
                 sub = ds.sel(sel).isel(time=-1)
                 wall, err = sub.solve_wall_time.values, sub[field].values
                 ok = np.isfinite(wall) & np.isfinite(err)
                 if not ok.any():
                     continue
-                dashed = "centre" in sel.values()  # the paper's source rule
-                line, = ax.plot(wall[ok], err[ok], "--" if dashed else "-", linewidth=1.0, label=label)
+                ax.plot(wall[ok], err[ok], linestyle=linestyle, color=colour, linewidth=1.2, label=label)
                 for k in np.flatnonzero(ok):
-                    ax.plot(wall[k], err[k], _MARKERS[k % len(_MARKERS)], color=line.get_color(), mfc="none")
-            for k, ratio in enumerate(ratios):
-                ax.plot([], [], _MARKERS[k % len(_MARKERS)], color="k", mfc="none", label=f"spacing {_width(sc)}/{ratio}")
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.set_xlabel("solve wall time (s, this machine, 1 thread per run)")
-            ax.set_ylabel(f"relative L2 error of {field.split('_')[0]} change (–)")
-            ax.set_title(f"{field.split('_')[0]} at t = {_time_label(t_last)}, {ds.attrs['error_region']}")
-            ax.legend(fontsize=6, loc="best")
+                    ax.plot(wall[k], err[k], _MARKERS[k % len(_MARKERS)], color=colour, mfc="none")
+            _error_axes(ax, ds, field, "solve wall time (s, this machine, 1 thread per run)")
+            _sparse_log_labels(ax)
+        for k, ratio in enumerate(ds.spacing_ratio.values):
+            axes[0][0].plot([], [], _MARKERS[k % len(_MARKERS)], color="k", mfc="none",
+                            label=f"spacing {_width(sc)}/{ratio}")
+        _shared_legend(fig, *axes[0][0].get_legend_handles_labels(), len(fields))
         fig.suptitle(f"Error against run time: {sc.scene} sweep", fontsize=11)
         _save(fig, output)
 
@@ -317,29 +372,35 @@ def convergence(gathered_nc, output) -> None:
     ds = read(gathered_nc)
     sc = scenario_from_json(ds.attrs["base_scenario"])
     width = sc.source.radius if sc.scene == "cylinder" else sc.source.half_width
-    spacing = width / ds.spacing_ratio.values.astype(float)
-    fields = [f for f in ("temperature_error_l2", "moisture_error_l2") if f in ds and np.isfinite(ds[f]).any()]
+    ratios = ds.spacing_ratio.values
+    spacing = width / ratios.astype(float)
+    fields = _atlas_fields(ds)
     with plt.style.context(STYLE):
-        fig, axes = plt.subplots(1, len(fields), figsize=(6.0 * len(fields), 4.8), squeeze=False)
+        methods = list(_methods(ds))  # inside the style: its colours
+        orders = {label: [] for label, *_ in methods}
+        fig, axes = plt.subplots(1, len(fields), figsize=(5.2 * len(fields), 4.6), squeeze=False,
+                                 layout="constrained")
         for ax, field in zip(axes[0], fields):
-            for label, sel in _methods(ds):
+            symbol = "θ" if field.startswith("temperature") else "w"
+            for label, sel, colour, linestyle in methods:
                 err = ds.sel(sel).isel(time=-1)[field].values
                 ok = np.isfinite(err)
                 if ok.sum() < 2:
                     continue
-                order = observed_order(spacing[ok][-3:], err[ok][-3:]) if ok.sum() >= 3 else observed_order(
-                    spacing[ok], err[ok])
-                style = "o--" if "centre" in sel.values() else "o-"
-                ax.plot(spacing[ok], err[ok], style, mfc="none", label=f"{label}: order {order:.2f}")
-            ax.set_xscale("log")
-            ax.set_yscale("log")
+                orders[label].append(f"{observed_order(spacing[ok][-3:], err[ok][-3:]):.2f} ({symbol})")
+                ax.plot(spacing[ok], err[ok], marker="o", mfc="none", linestyle=linestyle, color=colour,
+                        linewidth=1.2, label=label)
+            _error_axes(ax, ds, field, "particle spacing (m)")
+            # Ticks at the swept spacings only: log axes spanning less than a decade
+            # otherwise label minor ticks, and the labels collide.
+            ax.set_xticks(spacing, [f"{h:.3g}\n{_width(sc)}/{ratio}" for h, ratio in zip(spacing, ratios)])
+            ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
             ax.invert_xaxis()
-            ax.set_xlabel("particle spacing (m)")
-            ax.set_ylabel(f"relative L2 error of {field.split('_')[0]} change (–)")
-            ax.set_title(f"{field.split('_')[0]} at t = {_time_label(float(ds.time[-1]))}; "
-                         "order fitted over the finest three")
-            ax.legend(fontsize=6, loc="best")
-        fig.suptitle(f"Convergence with spacing: {sc.scene} sweep", fontsize=11)
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        _shared_legend(fig, handles, [f"{label}: order {', '.join(orders[label])}" for label in labels],
+                       len(fields))
+        fig.suptitle(f"Convergence with spacing: {sc.scene} sweep\n(observed order fitted over the finest three)",
+                     fontsize=11)
         _save(fig, output)
 
 
@@ -350,28 +411,24 @@ def error_profiles(*run_ncs, output) -> None:
         for path in run_ncs:
             ds, sc = _open(path)
             t = float(ds.time[-1])
-            theta_ex, _ = _exact_cylinder(sc, ds, ds.r.values, t)
-            err = (ds.temperature.values[-1] - theta_ex) / (theta_ex.max() - sc.initial.temperature)
+            exact_last = ds.temperature_exact.values[-1]
+            err = (ds.temperature.values[-1] - exact_last) / (exact_last.max() - sc.initial.temperature)
             ds = ds.assign(point_error=(("time", "particle"), np.broadcast_to(err, ds.temperature.shape)))
             centre, values = radial_means(ds, "point_error")
             p = sc.particles
-            ax.plot(centre / (2 * sc.source.radius), values[-1], "-",
+            ax.plot(centre / sc.source.radius, values[-1], "-",
                     label=f"{p.arrangement}, {sc.source.rule.replace('_', ' ')} rule, {p.operator}")
-        ax.axvline(0.5, color="0.6", linewidth=0.8, linestyle="--")
+        ax.axvline(1.0, color="0.6", linewidth=0.8, linestyle="--")
         ax.axhline(0, color="0.3", linewidth=0.6)
-        ax.set_xlabel("r / d  (distance from the source centre / source diameter)")
+        ax.set_xlabel(R_OVER_R)
         ax.set_ylabel("(SPH − exact) / max temperature rise (–), ring means")
-        ax.set_title(f"Pointwise temperature error at t = {_time_label(t)}, spacing {ds.attrs['spacing_used']:g} m")
-        ax.legend(fontsize=7)
+        ax.set_title(f"Pointwise temperature error at t = {format_time(t)}, spacing {ds.attrs['spacing_used']:.3g} m")
+        _legend_right(ax)
         _save(fig, output)
 
 
 def _width(sc):
     return "R" if sc.scene == "cylinder" else "a"
-
-
-def _time_label(t):
-    return f"{t / DAY:g} days" if t >= DAY else f"{t:g} s"
 
 
 FIGURES = {

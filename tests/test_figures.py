@@ -1,0 +1,166 @@
+"""Every figure draws from tiny result files and writes its PNG and PDF; the checks a
+reader would make by eye, where they can be made in code (legends beside the data, the
+inadmissible band where water content goes below 0, one radial unit, the time unit)."""
+
+import warnings
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+import xarray as xr
+import yaml
+
+from soilsph import atlas, figures, simulate, write
+from soilsph.simulate import InadmissibleMoistureWarning, particle_dataset
+
+from conftest import cylinder, rod, scene_dict
+
+DAY = 86400.0
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """Run, arrangement and gathered-sweep files, each as small as its figure allows."""
+    tmp = tmp_path_factory.mktemp("figures")
+    out = {}
+    out["rod"] = write(simulate(rod(particles={"spacing": 0.02}, time={"end": 0.5, "outputs": [0.1, 0.5],
+                                                                        "step": None})), tmp / "rod.nc")
+    # A small held disk over 300 days: the water content near the source goes below 0.
+    long_cylinder = cylinder(domain={"radius": 2.5}, particles={"spacing": 0.1},
+                             time={"end": 300 * DAY, "outputs": [DAY, 10 * DAY, 100 * DAY, 300 * DAY]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InadmissibleMoistureWarning)
+        out["cylinder"] = write(simulate(long_cylinder), tmp / "cylinder.nc")
+    out["particles"] = write(particle_dataset(cylinder(particles={"spacing": 0.1}, domain={"radius": 1.0})),
+                             tmp / "annular.nc")
+    sweeps = {
+        "cylinder": {"base": "cylinder", "fixed": {"domain.radius": 1.0, "time.end": DAY, "time.outputs": [DAY]},
+                     "vary": {"spacing_ratio": [3, 4], "arrangement": ["rectangular", "annular"],
+                              "rule": ["volume_fraction", "centre"]}},
+        "rod": {"base": "rod", "fixed": {"time.step": None, "time.end": 0.5, "time.outputs": [0.5]},
+                "vary": {"spacing_ratio": [10, 25], "operator": ["brookshaw", "corrected"]}},
+    }
+    for name, sweep in sweeps.items():
+        scene = tmp / f"{name}.yaml"
+        scene.write_text(yaml.safe_dump(scene_dict(name)))
+        runs = []
+        for k, point in enumerate(atlas.points(sweep)):
+            runs.append(tmp / name / f"{k}.nc")
+            atlas.run_point(scene, sweep, point, runs[-1])
+        out[f"{name}_sweep"] = write(atlas.gather(runs, {**sweep, "name": name}), tmp / f"{name}_sweep.nc")
+        out[f"{name}_runs"] = runs
+    return out
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures each call draws, kept open for inspection after they are saved."""
+    kept = []
+    save = figures._save
+
+    def keep(fig, output):
+        kept.append(fig)
+        fig.canvas.draw()  # legends and text get their final positions
+        save(fig, output)
+
+    monkeypatch.setattr(figures, "_save", keep)
+    return kept
+
+
+CALLS = {
+    "fig02": lambda f: [f["particles"]],
+    "fig05": lambda f: [f["rod"]],
+    "fig07": lambda f: [f["cylinder"]],
+    "fig08": lambda f: [f["cylinder"]],
+    "fig09": lambda f: [f["cylinder"]],
+    "fig10": lambda f: [f["cylinder"]],
+    "work_precision": lambda f: [f["cylinder_sweep"]],
+    "convergence": lambda f: [f["cylinder_sweep"]],
+    "error_profiles": lambda f: f["cylinder_runs"][:4],
+}
+
+
+def _overlaps(a, b):
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+@pytest.mark.parametrize("name", list(CALLS))
+def test_figure_writes_png_and_pdf_with_legends_beside_the_data(files, drawn, tmp_path, name):
+    output = tmp_path / f"{name}.png"
+    figures.FIGURES[name](*CALLS[name](files), output=output)
+    assert output.stat().st_size > 1000 and output.with_suffix(".pdf").stat().st_size > 1000
+    (fig,) = drawn
+    legends = [a.get_legend() for a in fig.axes if a.get_legend()] + fig.legends
+    assert legends
+    for legend in legends:
+        box = legend.get_window_extent()
+        for ax in fig.axes:
+            assert not _overlaps(box, ax.get_window_extent()), f"{name}: legend over the axes"
+
+
+def test_rod_sweep_figures_draw_without_moisture(files, tmp_path):
+    for name in ("work_precision", "convergence"):
+        figures.FIGURES[name](files["rod_sweep"], output=tmp_path / f"{name}.png")
+        assert (tmp_path / f"{name}.pdf").is_file()
+
+
+@pytest.mark.parametrize("name", ["fig08", "fig10"])
+def test_water_content_below_zero_is_shaded_and_in_the_legend(files, drawn, tmp_path, name):
+    figures.FIGURES[name](files["cylinder"], output=tmp_path / "w.png")
+    (ax,) = drawn[0].axes
+    assert ax.get_ylim()[0] < 0
+    band = [p for p in ax.patches if p.get_label() == figures.INADMISSIBLE]
+    assert len(band) == 1 and band[0].get_visible()
+    assert figures.INADMISSIBLE in [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_no_band_when_the_water_content_stays_admissible(files, drawn, tmp_path):
+    figures.FIGURES["fig10"](files["cylinder_runs"][0], output=tmp_path / "w.png")
+    ax = drawn[0].axes[0]
+    assert not [p for p in ax.patches if p.get_label() == figures.INADMISSIBLE]
+
+
+@pytest.mark.parametrize("name", ["fig07", "fig08", "error_profiles"])
+def test_distance_is_r_over_R_everywhere(files, drawn, tmp_path, name):
+    figures.FIGURES[name](*CALLS[name](files), output=tmp_path / "r.png")
+    assert drawn[0].axes[0].get_xlabel().startswith("r / R")
+
+
+def test_cylinder_times_read_in_days_and_the_rods_in_seconds(files, drawn, tmp_path):
+    figures.FIGURES["fig07"](files["cylinder"], output=tmp_path / "a.png")
+    figures.FIGURES["fig09"](files["cylinder"], output=tmp_path / "b.png")
+    figures.FIGURES["fig05"](files["rod"], output=tmp_path / "c.png")
+    profiles, histories, rod_fig = (f.axes[0] for f in drawn)
+    assert "t = 300 d" in [t.get_text().split("  ")[0] for t in profiles.get_legend().get_texts()]
+    assert histories.get_xlabel().endswith("(days)")
+    assert "t = 0.5 s" in [t.get_text().split("  ")[0] for t in rod_fig.get_legend().get_texts()]
+
+
+def test_every_work_precision_series_looks_different(files, drawn, tmp_path):
+    figures.FIGURES["work_precision"](files["cylinder_sweep"], output=tmp_path / "wp.png")
+    ax = drawn[0].axes[0]
+    looks = {line.get_label(): (line.get_color(), line.get_linestyle()) for line in ax.get_lines()
+             if line.get_label()[0] != "_" and not line.get_label().startswith("spacing")}
+    assert len(looks) == 4 and len(set(looks.values())) == 4  # 2 arrangements x 2 rules
+    assert looks["annular, centre"][1] == "--" and looks["annular, volume fraction"][1] == "-"
+
+
+@pytest.mark.parametrize("vary", [
+    {"arrangement": ["rectangular", "staggered", "annular"], "rule": ["volume_fraction", "centre"],
+     "operator": ["brookshaw", "corrected"]},  # the small atlas: 12 series, more than 10 colours
+    {"arrangement": ["rectangular", "staggered", "annular"], "rule": ["volume_fraction", "centre"],
+     "operator": ["brookshaw", "corrected"], "kernel": ["gaussian", "wendland_c2", "cubic_spline"],
+     "smoothing": [1.0, 1.3]},  # the full atlas: 72
+])
+def test_method_styles_are_distinct_however_many(vary):
+    ds = xr.Dataset(coords={name: (name, values) for name, values in {"spacing_ratio": [5, 10], **vary}.items()})
+    with plt.style.context(figures.STYLE):
+        looks = [(colour, style) for _, _, colour, style in figures._methods(ds)]
+    assert len(looks) == np.prod([len(v) for v in vary.values()]) == len(set(looks))
+
+
+def test_convergence_ticks_are_the_swept_spacings(files, drawn, tmp_path):
+    figures.FIGURES["convergence"](files["cylinder_sweep"], output=tmp_path / "c.png")
+    ax = drawn[0].axes[0]
+    assert np.allclose(sorted(ax.get_xticks()), sorted(0.5 / np.array([3, 4])))
+    assert not ax.xaxis.get_minorticklocs().size
