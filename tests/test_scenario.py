@@ -217,7 +217,7 @@ BAD_FILES = {
     "a scalar": ("rod\n", "holds text"),
     "two documents": (ROD_TEXT + "---\nscene: rod\n", "at line 26: expected a single document"),
     "deep nesting": ("a: " + "[" * 5000, "nested too deeply"),
-    "broken syntax": ("scene: [\n", "not valid YAML at line 2"),
+    "broken syntax": ("scene: [\n", "not valid YAML at line 1:"),
     "a key that is not a name": (ROD_TEXT + "1.5: x\n", "the key at line 26 is not a name"),
     # YAML features
     "duplicate key": (ROD_TEXT + "scene: rod\n", r"scene: duplicate key at line 26 \(first at line 4\)"),
@@ -317,6 +317,14 @@ def test_stored_json_keeps_its_numbers_strict():
     d["source"]["strength"] = "5.0"
     with pytest.raises(ScenarioError, match=r"^stored scenario: source\.strength: Input should be a valid number"):
         scenario_from_json(json.dumps(d))
+
+@pytest.mark.parametrize("text, line", [("scene: cylinder\nsource: {radius: 1\n", 2), ("a: 1\nb: [\n", 2),
+                                        ("a: 1\n  b: 2\nc: 3\n", 2)])
+def test_bad_yaml_names_a_line_the_file_has(tmp_path, text, line):
+    broken = tmp_path / "broken.yaml"
+    broken.write_text(text)
+    with pytest.raises(ScenarioError, match=rf"not valid YAML at line {line}(: |$)"):
+        load_scenario(broken)
 
 
 def test_schema_is_json_and_forbids_extra_keys():

@@ -300,7 +300,8 @@ def moisture_change(x, y, t, *, sources, rectangle: Rectangle, thermal_diffusivi
 
     return moisture_from_temperature(
         lambda k: temperature_rise(x, y, t, sources=sources, rectangle=rectangle, diffusivity=k),
-        thermal_diffusivity, moisture_diffusivity, thermal_moisture_diffusivity)
+        thermal_diffusivity=thermal_diffusivity, moisture_diffusivity=moisture_diffusivity,
+        thermal_moisture_diffusivity=thermal_moisture_diffusivity)
 
 
 def disk_mean(field, source: Source, radial: int = 24, angular: int = 48) -> float:

@@ -457,7 +457,8 @@ def _load_yaml(text: str, source: str) -> object:
         raise ScenarioError(f"{source}: character U+{err.character:04X} at line {line} is not allowed") from None
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
-        where = f" at line {mark.line + 1}" if mark else ""
+        # At an unexpected end of file PyYAML marks the line after the last one.
+        where = f" at line {min(mark.line + 1, max(1, len(text.splitlines())))}" if mark else ""
         problem = " ".join(", ".join(filter(None, (err.context, err.problem))).split())
         raise ScenarioError(f"{source}: not valid YAML{where}: {problem}".rstrip(": ")) from None
     except yaml.YAMLError as err:

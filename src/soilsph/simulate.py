@@ -18,6 +18,7 @@ from .engine.geometry import Particles
 from .engine.integrators import INTEGRATORS, Integrator, State
 from .engine.operator import Operator, assemble
 from .engine.system import LinearSystem, StabilityError
+from .labels import format_count, format_time
 from .scenario import Cylinder, Rod
 from .variables import attrs, dims
 
@@ -107,8 +108,42 @@ class _Guard:
                 f"{bad}; the explicit stability limit is {limit:.6g} s"
             )
         if self.progress is not None:
-            self.progress.update(t - self.last_t)
+            self.progress.simulated(t - self.last_t)
         self.last_t = t
+
+
+class _Progress:
+    """A progress bar on stderr, in what the integrator advances: simulated time for the
+    time steppers; for Krylov, which reaches the outputs only at its end, basis vectors,
+    first built (a count without an estimate: when the basis converges is not known
+    ahead) and then summed (towards a known total)."""
+
+    def __init__(self, integrator: Integrator, t_end: float):
+        self.in_time = integrator.advances_in_time
+        self.stage = None
+        self.bar = self._open(None, t_end, "s(sim)") if self.in_time else None
+        if not self.in_time:
+            integrator.work_done = self.work
+
+    @staticmethod
+    def _open(stage, total, unit):
+        from tqdm import tqdm
+
+        return tqdm(desc=stage, total=total, unit=unit, delay=3.0, leave=False, dynamic_ncols=True)
+
+    def simulated(self, dt: float) -> None:
+        if self.in_time:
+            self.bar.update(dt)
+
+    def work(self, stage: str, done: int, total: int | None) -> None:
+        if stage != self.stage:  # a new bar per stage: each gets its own rate and delay
+            self.close()
+            self.stage, self.bar = stage, self._open(stage, total, " vectors")
+        self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | None = None,
@@ -132,11 +167,7 @@ def _simulate(scenario: Rod | Cylinder, progress: bool, engine: Engine) -> xr.Da
     theta_out = np.empty((len(outputs), n))
     w_out = np.empty((len(outputs), n)) if scenario.has_moisture else None
 
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=outputs[-1], unit="s(sim)", delay=3.0, leave=False, dynamic_ncols=True)
+    bar = _Progress(integrator, outputs[-1]) if progress else None
     guard = _Guard(engine, integrator, bar)
     solve = 0.0
     try:
@@ -207,29 +238,28 @@ def _dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) 
         if outside.any():
             k = int(np.argmax(outside.any(axis=1)))
             warnings.warn(
-                f"volumetric water content leaves [0, 1] at t = {times[k]:.6g} s on "
-                f"{int(outside[k].sum())} particles (range {moisture[k].min():.4g} to {moisture[k].max():.4g}); "
+                f"volumetric water content leaves [0, 1] at t = {format_time(times[k])} ({times[k]:.6g} s) on "
+                f"{format_count(outside[k].sum())} particles (range {moisture[k].min():.4g} to {moisture[k].max():.4g}); "
                 "recorded in 'moisture_inadmissible'",
                 InadmissibleMoistureWarning, stacklevel=3)
 
-    # Errors against the exact solution, per output time, over the scene's error region.
+    # The exact fields are stored beside the numerical ones, so a reader compares without
+    # recomputing them; the errors are taken over the scene's error region.
+    exact = [scenes.exact_fields(sc, parts, t) for t in times]
+    changes = {"temperature": (theta, np.array([e[0] for e in exact]), sc.initial.temperature)}
+    if w is not None:
+        changes["moisture"] = (w, np.array([e[1] for e in exact]), sc.initial.moisture)
     region = scenes.error_region(sc, parts)
     vol = parts.volume[:n][region]
-    errors = {key: np.empty(len(times)) for key in ("theta_l2", "theta_max", "w_l2", "w_max")}
-    for k, t in enumerate(times):
-        th_ex, w_ex = scenes.exact_fields(sc, parts, t)
-        errors["theta_l2"][k], errors["theta_max"][k] = scenes.relative_errors(theta[k][region], th_ex[region], vol)
-        if w is not None:
-            errors["w_l2"][k], errors["w_max"][k] = scenes.relative_errors(w[k][region], w_ex[region], vol)
     where = ("|x| <= %g m" % (scenes.ROD_ERROR_HALF_WIDTHS * sc.source.half_width) if sc.dimension == 1
              else "r <= %g m" % (scenes.CYLINDER_ERROR_RADII * sc.source.radius))
-    err_names = [("temperature", "theta")] + ([("moisture", "w")] if w is not None else [])
-    for long, short in err_names:
-        for norm, label in (("l2", "relative L2 (volume-weighted)"), ("max", "relative max")):
-            data[f"{long}_error_{norm}"] = ("time", errors[f"{short}_{norm}"], {
-                "units": "1",
-                "long_name": f"{label} error of the {long} change against the exact solution, {where}",
-            })
+    for field, (numeric, exact_change, initial) in changes.items():
+        data[f"{field}_exact"] = (dims(f"{field}_exact"), initial + exact_change, attrs(f"{field}_exact"))
+        errors = np.array([scenes.relative_errors(numeric[k][region], exact_change[k][region], vol)
+                           for k in range(len(times))])
+        for column, norm in enumerate(("l2", "max")):
+            name = f"{field}_error_{norm}"
+            data[name] = (dims(name), errors[:, column], attrs(name, region=where))
     ds = xr.Dataset(data_vars=data, coords=coords)
     ds.attrs = {
         **_provenance(sc),

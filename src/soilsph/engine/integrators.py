@@ -36,6 +36,9 @@ def _segments(t0: float, t1: float, step: float) -> tuple[int, float]:
 class Integrator:
     name = ""
     explicit = False
+    #: Whether the run's progress is simulated time (the time steppers), or, for a scheme
+    #: that reaches every output only at its end, its own work, reported to ``work_done``.
+    advances_in_time = True
 
     def __init__(self, system: LinearSystem, step: float | None):
         self.system = system
@@ -43,7 +46,12 @@ class Integrator:
         self.operator_applications = 0
         self.linear_solves = 0  # LU solves of the implicit schemes, counted apart
         self.steps = 0
+        self.work_done = None  # callable(stage, done, total or None), set by whoever shows progress
         self.check()
+
+    def _work(self, stage: str, done: int, total: int | None) -> None:
+        if self.work_done is not None:
+            self.work_done(stage, done, total)
 
     def default_step(self) -> float:
         raise NotImplementedError
@@ -216,11 +224,23 @@ class RKL2(Integrator):
 
     s stages are stable up to dt = (s^2 + s - 2) / 4 times the explicit Euler limit, so
     the stage count follows from the step and the spectral bound.
+
+    With no step given, stability would allow any step, and accuracy sets it: at most 100
+    explicit limits, and at least ``steps_per_output`` steps in every output interval.
+    The limits alone left one step for the cylinder's first quarter day, and time errors
+    of 4e-2 for theta and 0.2 for w; 16 steps per interval keep them near 1e-4 and 1e-3
+    from the first output on (against Krylov, R/5 and R/10, 0.25 to 10 days), below the
+    spatial error at the paper's resolution.
     """
 
     name = "rkl2"
     explicit = True
     safety = 0.9  # fraction of the stage polynomial's stability interval used
+    steps_per_output = 16
+
+    def __init__(self, system, step):
+        super().__init__(system, step)
+        self.step_given = step is not None
 
     def default_step(self):
         return 100.0 * self.system.explicit_step_limit()
@@ -243,7 +263,8 @@ class RKL2(Integrator):
         self.operator_applications += 1
 
     def advance(self, state, t0, t1, chunk_done=None):
-        n, dt = _segments(t0, t1, self.step)
+        step = self.step if self.step_given else min(self.step, (t1 - t0) / self.steps_per_output)
+        n, dt = _segments(t0, t1, step)
         s = self.stages(dt)
         fields = [state.theta] + ([state.w] if state.w is not None else [])
         nf = len(fields)
@@ -296,6 +317,7 @@ class Krylov(Integrator):
     """
 
     name = "krylov"
+    advances_in_time = False
     tolerance = 1e-10  # relative size of the next basis coefficient at which to stop
     most = 20000
 
@@ -370,13 +392,15 @@ class Krylov(Integrator):
             if not sy.has_moisture:
                 return thermal, None
             return thermal, combined(exact.moisture_from_temperature(
-                theta_of, sy.thermal_diffusivity, sy.moisture_diffusivity, sy.thermal_moisture_diffusivity))
+                theta_of, thermal_diffusivity=sy.thermal_diffusivity, moisture_diffusivity=sy.moisture_diffusivity,
+                thermal_moisture_diffusivity=sy.thermal_moisture_diffusivity))
 
         # Pass 1: grow T until the trailing coefficients are negligible for every output.
         alphas, betas = [], []
         check = 32
         for k, _, alpha, beta in lanczos(sy.operator, start):
             self.operator_applications += 1
+            self._work("building the Krylov basis", k + 1, None)  # when it converges is not known ahead
             alphas.append(alpha)
             betas.append(beta)
             if k + 1 < check and beta != 0.0:
@@ -394,6 +418,7 @@ class Krylov(Integrator):
         # Pass 2: rebuild the same basis and sum it.
         for k, v, _, _ in lanczos(sy.operator, start):
             self.operator_applications += 1
+            self._work("summing the Krylov basis", k + 1, n_basis)
             for j in range(outputs.size):
                 theta_out[j] += (beta0 * thermal[j][k]) * v
                 if moist is not None:
