@@ -15,6 +15,7 @@ import numpy as np
 from scipy.linalg import eigh_tridiagonal
 
 from . import loops
+from .errors import StabilityError  # noqa: F401  (its old home: simulate and the integrators import it from here)
 from .operator import Operator
 
 
@@ -69,10 +70,6 @@ def _lanczos_extreme(op: Operator, most: int = 3000, tolerance: float = 1e-3) ->
             if last or residual <= tolerance * ritz:
                 break
     return min(upper, bound)
-
-
-class StabilityError(RuntimeError):
-    """A step the scheme cannot take stably, or a run that went wrong."""
 
 
 @dataclass

@@ -1,0 +1,32 @@
+"""The ways a run is refused or ends early, apart from a bad scenario (``ScenarioError``).
+
+They live here, with nothing heavy imported, so the command line can tell them apart
+before it has loaded numba or xarray.
+"""
+
+from __future__ import annotations
+
+
+class StabilityError(RuntimeError):
+    """A step the scheme cannot take stably, or a run that went wrong."""
+
+
+class OutputError(ValueError):
+    """An output path that the write at the end of a run could not make: refused before the run."""
+
+
+class TooLargeError(ValueError):
+    """A run whose estimated memory or time does not fit this machine: refused before allocating."""
+
+
+class WriteError(OSError):
+    """Writing a result failed (disk full, file-size limit, an HDF error); nothing was left behind."""
+
+
+class Stopped(KeyboardInterrupt):
+    """SIGINT, SIGTERM or SIGHUP arrived.  A KeyboardInterrupt, so that everything that
+    unwinds cleanly on Ctrl-C (removing its temporary file) does so on the others too."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
