@@ -18,6 +18,7 @@ from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle, Rectangle, Wedge  # noqa: E402
 
 from . import exact  # noqa: E402
+from .files import replacing  # noqa: E402
 from .io import read  # noqa: E402
 from .scenario import scenario_from_json  # noqa: E402
 
@@ -27,9 +28,9 @@ DAY = 86400.0
 
 def _save(fig, output) -> None:
     output = Path(output)
-    output.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(output)
-    fig.savefig(output.with_suffix(".pdf"))
+    for path in dict.fromkeys([output, output.with_suffix(".pdf")]):
+        with replacing(path) as tmp:  # the temporary's name does not end in the format
+            fig.savefig(tmp, format=path.suffix.lstrip(".") or None)
     plt.close(fig)
 
 
