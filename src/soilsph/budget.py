@@ -1,0 +1,273 @@
+"""What a run will cost, estimated from its scenario alone before anything is allocated,
+and the refusal of a run that does not fit this machine.
+
+- Particles: the domain's area (or length) over spacing^dim, plus the held layer.
+- Neighbours per particle and the spectral radius of the operator: from a patch of the
+  same arrangement at unit spacing, a few hundred particles whose every row has its
+  full support, by a dense eigenvalue solve.  The radius scales as 1/spacing^2, so the
+  patch stands for every spacing; on the assembled operators it is within a few per
+  cent of the engine's Lanczos bound (tests/test_budget.py), where the Gershgorin
+  bound of a row lies 20-70 % above it.  The corrected operator's radius is taken as
+  the Brookshaw one (they differ by under 3 %).
+- Memory: bytes per particle linear in the neighbour count, plus the stored outputs.
+- Steps: from the explicit limit 2 / (largest diffusivity x radius), as the integrators
+  choose them; time at a nominal rate per integrator.
+
+The coefficients and rates, and where they were measured, are in docs/estimates.md.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import geometry
+from .errors import TooLargeError
+from .kernels import KERNELS
+
+#: Patch radius in spacings: the rows' spectral radius settles within 1-4 % by then.
+PATCH_RADIUS = {1: 32.0, 2: 8.0}
+
+#: Peak bytes per particle (held ones included) while the operator is built: neighbour
+#: pairs, distances, weights.  ``SETUP_BYTES[0] + SETUP_BYTES[1] * neighbours``.
+SETUP_BYTES = (80.0, 31.0)
+#: Bytes per particle while stepping: particles, fields, the dataset's coordinates ...
+RESIDENT_BYTES = 190.0
+#: ... plus one column index per neighbour entry and its weight.
+INDEX_BYTES = 4.0
+#: Per output time, field and domain particle: the stored field and the dataset's copy;
+#: Krylov keeps one more.
+OUTPUT_BYTES, KRYLOV_OUTPUT_BYTES = 17.0, 8.0
+#: Krylov's basis: about ``KRYLOV_GROWTH * sqrt(rho t) + 32`` vectors (rho the spectral
+#: radius, t the last output), until it settles at ``KRYLOV_SETTLED * sqrt(rho_L / slowest)``
+#: (rho_L of the Laplacian, slowest the domain's slowest decay rate); its tridiagonal's
+#: eigenvectors and their work space take ``KRYLOV_BASIS_BYTES`` per (basis vectors)^2.
+KRYLOV_GROWTH, KRYLOV_SETTLED, KRYLOV_BASIS_BYTES = 4.5, 3.2, 16.0
+#: ``soilsph particles``: the arrangement and its dataset alone, per particle.
+PARTICLE_BYTES = 180.0
+#: TR-BDF2's LU factors hold about ``LU_FILL[0] * neighbours * n ** LU_FILL[1]`` entries
+#: (value and row index, 12 bytes), one factorisation per diffusivity.
+LU_FILL = (0.6, 1.35)
+
+#: Nominal particle-steps per second (a step of every field at one particle; an RKL2
+#: stage and a Krylov vector count as one step), from the README's measurements.
+RATE = {"euler": 5e7, "rkl2": 3e7, "krylov": 2e7, "trbdf2": 5e5}
+#: Particles per second of set-up: arrangement, neighbour search, operator, spectral bound.
+SETUP_RATE = 1.5e5
+#: Krylov's eigen-decompositions of its growing tridiagonal, seconds per (basis vectors)^2.
+KRYLOV_DENSE_SECONDS = 1.5e-5
+#: A run estimated to take longer than this is refused (without --allow-large), s.
+LONGEST_RUN = 86400.0
+
+# As the integrators choose them (integrators.py, not imported: it loads numba).
+_DEFAULT_STEP = {"euler": 0.5, "trbdf2": 50.0, "rkl2": 100.0}  # explicit limits
+_RKL2_SAFETY = 0.9
+_J0_FIRST_ZERO = 2.404825557695773
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The cost of one scenario's run; counts are floats, as they may not fit an int."""
+
+    integrator: str
+    particles: float  # domain particles
+    held: float  # the held far-field layer
+    neighbours: float  # per particle
+    explicit_step_limit: float  # s
+    step: float | None  # s; None for Krylov
+    steps: float  # time steps (Krylov: basis vectors)
+    applications: float  # operator applications
+    memory: float  # peak bytes
+    seconds: float  # at the nominal rate
+
+    def summary(self) -> str:
+        work = (f"about {_count(self.steps)} basis vectors" if self.step is None
+                else f"{_count(self.steps)} steps of {self.step:.3g} s")
+        return (f"{_count(self.particles)} particles (+{_count(self.held)} held), "
+                f"{self.neighbours:.0f} neighbours each, about {_bytes(self.memory)} at the peak, "
+                f"explicit limit about {self.explicit_step_limit:.3g} s, {self.integrator}: {work}, "
+                f"about {_duration(self.seconds)} at {RATE[self.integrator]:.2g} particle-steps/s")
+
+
+def support(scenario) -> float:
+    """The kernel's reach, in spacings."""
+    p = scenario.particles
+    return KERNELS[p.kernel].support * p.smoothing_ratio
+
+
+def particle_counts(scenario) -> tuple[float, float, float]:
+    """(domain particles, held particles, spacing used in m) from the domain's size alone."""
+    p, depth = scenario.particles, support(scenario)
+    if scenario.dimension == 1:
+        return 2.0 * scenario.domain.half_length / p.spacing + 1.0, 2.0 * (depth + 1.0), p.spacing
+    spacing, outer = p.spacing, depth + 1.0
+    if p.arrangement == "annular":  # geometry.annular rounds the spacing, then adds whole rings
+        rings = scenario.source.radius / spacing
+        spacing = scenario.source.radius / max(1, round(rings)) if rings < 1e15 else spacing
+        outer = math.ceil(depth) + 1.0
+    r = scenario.domain.radius / spacing
+    return math.pi * r * r, math.pi * outer * (2.0 * r + outer), spacing
+
+
+def patch(scenario) -> tuple[float, float]:
+    """(spectral radius of the operator times spacing^2, neighbours per particle) on a
+    patch of the scenario's arrangement at unit spacing."""
+    p, reach = scenario.particles, support(scenario)
+    dim = scenario.dimension
+    if dim == 1:
+        parts = geometry.line(1.0, PATCH_RADIUS[1], reach, 1.0, "centre")
+    else:
+        parts = geometry.PLANE_ARRANGEMENTS[p.arrangement](1.0, PATCH_RADIUS[2], reach, 1.0, "centre")
+    n, pos = parts.n_inner, parts.position
+    dist = np.sqrt(np.sum((pos[:n, None, :] - pos[None, :, :]) ** 2, axis=-1))
+    coupling = 2.0 * KERNELS[p.kernel].minus_gradient_over_r(dist, p.smoothing_ratio, dim) * parts.volume
+    coupling[np.arange(n), np.arange(n)] = 0.0
+    laplacian = coupling[:, :n] - np.diag(coupling.sum(axis=1))
+    root = np.sqrt(parts.volume[:n])
+    symmetric = laplacian * root[:, None] / root[None, :]  # M^(1/2) L M^(-1/2)
+    rho = -np.linalg.eigvalsh(0.5 * (symmetric + symmetric.T))[0]
+    return float(rho), float(np.count_nonzero(coupling, axis=1).mean())
+
+
+def _slowest_rate(scenario, spacing: float) -> float:
+    """Lowest eigenvalue of -Laplacian on the domain held at its edge, 1/m^2."""
+    if scenario.dimension == 1:
+        return (math.pi / (2.0 * scenario.domain.half_length + spacing)) ** 2
+    return (_J0_FIRST_ZERO / (scenario.domain.radius + 0.5 * spacing)) ** 2
+
+
+def _segments(outputs, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Steps in each output interval, none longer than ``step``, and their length, s
+    (as integrators._segments)."""
+    gaps = np.diff(np.concatenate([[0.0], outputs]))
+    counts = np.maximum(1.0, np.ceil(gaps / step * (1 - 1e-12)))
+    return counts, gaps / counts
+
+
+def estimate(scenario) -> Estimate:
+    """The cost of running ``scenario``, from the scenario alone (nothing of its size is
+    allocated)."""
+    t, has_moisture = scenario.time, scenario.has_moisture
+    inner, held, spacing = particle_counts(scenario)
+    rho_unit, neighbours = patch(scenario)
+    rho_l = rho_unit / spacing / spacing  # not / spacing**2, which can round to 0
+    m = scenario.material
+    diffusivity = max(m.thermal_diffusivity, getattr(m, "moisture_diffusivity", 0.0))
+    limit = 2.0 / (diffusivity * rho_l)
+    fields = 2 if has_moisture else 1
+    name = t.integrator
+    if name == "krylov":
+        growth = KRYLOV_GROWTH * math.sqrt(rho_l * diffusivity * t.outputs[-1]) + 32.0
+        settled = KRYLOV_SETTLED * math.sqrt(rho_l / _slowest_rate(scenario, spacing))
+        step, steps = None, min(growth, settled, inner)
+        applications = 2.0 * steps  # two passes over the basis
+    else:
+        step = t.step if t.step is not None else _DEFAULT_STEP[name] * limit
+        with np.errstate(all="ignore"):  # an absurd spacing gives inf and nan, which are refused
+            counts, lengths = _segments(t.outputs, step)
+            ratio = lengths / (_RKL2_SAFETY * limit)
+            stages = np.maximum(2.0, np.ceil(0.5 * (-1.0 + np.sqrt(9.0 + 16.0 * ratio))))
+        steps = float(counts.sum())
+        if name == "rkl2":
+            applications = float(np.sum(counts * stages))
+        else:
+            applications = steps * (4 if name == "trbdf2" and has_moisture else 1)
+    total, stored = inner + held, inner * len(t.outputs) * fields
+    weight = 4.0 if scenario.particles.weight_precision == "float32" else 8.0
+    running = total * RESIDENT_BYTES + inner * neighbours * (INDEX_BYTES + weight) + stored * OUTPUT_BYTES
+    seconds = total / SETUP_RATE + inner * (steps if name == "trbdf2" else applications) / RATE[name]
+    if name == "krylov":
+        running += stored * KRYLOV_OUTPUT_BYTES + KRYLOV_BASIS_BYTES * steps * steps
+        seconds += KRYLOV_DENSE_SECONDS * steps * steps
+    if name == "trbdf2":
+        factors = 2 if has_moisture and m.moisture_diffusivity != m.thermal_diffusivity else 1
+        fill = LU_FILL[0] * neighbours * (inner ** LU_FILL[1] if inner < 1e200 else math.inf)
+        running += factors * 12.0 * fill
+    memory = max(total * (SETUP_BYTES[0] + SETUP_BYTES[1] * neighbours), running)
+    return Estimate(name, inner, held, neighbours, limit, step, steps, applications, memory, seconds)
+
+
+def memory_available() -> float:
+    """Bytes this process may still allocate: MemAvailable, or less under a cgroup
+    limit (as a SLURM job's memory request is enforced)."""
+    free = math.inf
+    try:
+        with open("/proc/meminfo") as f:
+            free = next(float(line.split()[1]) * 1024 for line in f if line.startswith("MemAvailable:"))
+    except (OSError, StopIteration, ValueError, IndexError):
+        try:
+            free = float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+        except (OSError, ValueError):
+            pass
+    return min(free, _cgroup_room())
+
+
+def _cgroup_room() -> float:
+    """Room left under the tightest cgroup v2 memory.max above this process, bytes."""
+    try:
+        with open("/proc/self/cgroup") as f:
+            own = next(line.split(":", 2)[2].strip() for line in f if line.startswith("0::"))
+    except (OSError, StopIteration, IndexError):
+        return math.inf
+    root = Path("/sys/fs/cgroup")
+    node, room = root / own.lstrip("/"), math.inf
+    while True:
+        try:
+            limit = (node / "memory.max").read_text().strip()
+            if limit != "max":
+                room = min(room, float(limit) - float((node / "memory.current").read_text()))
+        except (OSError, ValueError):
+            pass
+        if node == root or root not in node.parents:
+            return room
+        node = node.parent
+
+
+def problems(est: Estimate, particles_only: bool = False) -> list[str]:
+    """Why the run estimated by ``est`` (or with ``particles_only`` its arrangement alone)
+    does not fit this machine: more memory than is available, or longer than LONGEST_RUN."""
+    available = memory_available()
+    memory = (est.particles + est.held) * PARTICLE_BYTES if particles_only else est.memory
+    found = []
+    if not memory <= available:  # nan too
+        found.append(f"it needs about {_bytes(memory)} of memory and {_bytes(available)} is available")
+    if not particles_only and not est.seconds <= LONGEST_RUN:
+        found.append(f"it would take about {_duration(est.seconds)}, more than {_duration(LONGEST_RUN)}")
+    return found
+
+
+def refuse_if_too_large(scenario, source: str, particles_only: bool = False) -> Estimate:
+    """Raise TooLargeError (one line: what does not fit, the estimate and what to change)
+    when ``problems`` finds any; otherwise return the estimate."""
+    est = estimate(scenario)
+    found = problems(est, particles_only)
+    if not found:
+        return est
+    coarser = "half" if scenario.dimension == 1 else "a quarter of"
+    advice = [f"a coarser particles.spacing (twice as coarse: {coarser} the particles)"]
+    if not particles_only and est.integrator != "krylov":
+        krylov = estimate(scenario.model_copy(update={"time": scenario.time.model_copy(
+            update={"integrator": "krylov", "step": None})}))
+        advice.append(f"time.integrator: krylov (about {_count(krylov.applications)} operator applications, "
+                      f"{_duration(krylov.seconds)})")
+    raise TooLargeError(f"{source}: refused before the run: {' and '.join(found)} ({est.summary()}); "
+                        f"use {' or '.join(advice)}; --allow-large runs it anyway")
+
+
+def _count(x: float) -> str:
+    return f"{x:,.0f}" if x < 1e7 else f"{x:.2g}"
+
+
+def _bytes(x: float) -> str:
+    unit, size = next(((u, z) for u, z in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)) if x >= z), ("B", 1.0))
+    return f"{x / size:.3g} {unit}"
+
+
+def _duration(seconds: float) -> str:
+    units = (("years", 3.156e7), ("days", 86400.0), ("h", 3600.0), ("min", 60.0))
+    unit, size = next(((u, z) for u, z in units if seconds >= 2 * z), ("s", 1.0))
+    return f"{seconds / size:.3g} {unit}"

@@ -1,0 +1,148 @@
+"""The run's cost estimated from the scenario alone, against what the engine builds and runs."""
+
+import subprocess
+import sys
+import tracemalloc
+
+import pytest
+
+from soilsph import budget, simulate
+from soilsph.errors import TooLargeError
+from soilsph.scenario import load_scenario
+from soilsph.simulate import Engine
+
+from conftest import SCENES, cylinder, rod
+
+DAY = 86400.0
+SHIPPED = [pytest.param(load_scenario(SCENES / f"{name}.yaml"), id=name) for name in ("rod", "cylinder")]
+PLANE = [
+    pytest.param(cylinder(domain={"radius": 2.0}, particles={"arrangement": a, "kernel": k, "spacing": s}),
+                 id=f"{a}-{k}-{s}")
+    for a in ("rectangular", "staggered", "annular")
+    for k, s in (("gaussian", 0.1), ("gaussian", 0.0625), ("wendland_c2", 0.1), ("cubic_spline", 0.1))
+]
+LINE = [pytest.param(rod(particles={"kernel": k, "smoothing_ratio": h, "spacing": 0.01}), id=f"line-{k}-{h}")
+        for k in ("gaussian", "wendland_c2", "cubic_spline") for h in (1.0, 2.0)]
+OTHER = [
+    pytest.param(cylinder(domain={"radius": 2.0}, particles={"spacing": 0.1, "operator": "corrected",
+                                                             "smoothing_ratio": 1.5}), id="corrected-h1.5"),
+    pytest.param(cylinder(domain={"radius": 2.0}, particles={"spacing": 0.1, "weight_precision": "float32"}),
+                 id="float32"),
+]
+
+
+@pytest.mark.parametrize("sc", SHIPPED + PLANE + LINE + OTHER)
+def test_explicit_limit_particles_and_held_layer_match_the_built_engine(sc):
+    """The explicit limit within 5 % of the engine's (from its Lanczos bound), particle
+    counts within 0.5 %, the held layer within 25 %."""
+    engine = Engine.build(sc)
+    est = budget.estimate(sc)
+    parts = engine.particles
+    assert est.explicit_step_limit / engine.system.explicit_step_limit() == pytest.approx(1.0, abs=0.05)
+    assert est.particles / parts.n_inner == pytest.approx(1.0, abs=5e-3)
+    assert est.held / (parts.position.shape[0] - parts.n_inner) == pytest.approx(1.0, abs=0.25)
+
+
+STEPPED = [
+    ("euler", None), ("euler", 100.0), ("rkl2", None), ("rkl2", 5000.0), ("trbdf2", None), ("trbdf2", 3600.0),
+]
+
+
+@pytest.mark.parametrize("integrator, step", STEPPED)
+def test_steps_and_operator_applications_match_a_run(integrator, step):
+    sc = cylinder(domain={"radius": 2.0}, particles={"spacing": 0.1},
+                  time={"end": 2 * DAY, "outputs": [0.5 * DAY, DAY, 2 * DAY], "integrator": integrator, "step": step})
+    est, ds = budget.estimate(sc), simulate(sc)
+    assert est.steps == pytest.approx(ds.attrs["steps"], rel=0.01)
+    assert est.applications == pytest.approx(ds.attrs["operator_applications"], rel=0.01)
+
+
+@pytest.mark.parametrize("sc", [
+    pytest.param(rod(particles={"spacing": 0.01}, time={"outputs": [0.1, 1.5], "integrator": "krylov", "step": None}),
+                 id="rod"),
+    pytest.param(cylinder(domain={"radius": 2.0}, particles={"spacing": 0.1},
+                          time={"end": 300 * DAY, "outputs": [DAY, 30 * DAY, 300 * DAY], "integrator": "krylov"}),
+                 id="cylinder-300-days"),
+    pytest.param(cylinder(domain={"radius": 2.0}, particles={"spacing": 0.05},
+                          time={"end": 5 * DAY, "outputs": [DAY, 5 * DAY], "integrator": "krylov"}), id="cylinder"),
+])
+def test_krylov_basis_within_a_factor_of_one_and_a_half(sc):
+    est, ds = budget.estimate(sc), simulate(sc)
+    assert 1 / 1.5 <= est.steps / ds.attrs["steps"] <= 1.5
+
+
+def test_a_huge_scenario_is_estimated_without_allocating_it():
+    sc = cylinder(particles={"spacing": 1e-5})  # 8e11 particles
+    tracemalloc.start()
+    est = budget.estimate(sc)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert est.particles > 7e11 and est.memory > 1e14
+    assert peak < 50e6
+
+
+def test_memory_available_is_positive_and_at_most_the_machine():
+    with open("/proc/meminfo") as f:
+        total = next(float(line.split()[1]) * 1024 for line in f if line.startswith("MemTotal:"))
+    assert 0 < budget.memory_available() <= total
+
+
+def euler_to(end):
+    return cylinder(time={"end": end, "outputs": [end], "integrator": "euler", "step": None})
+
+
+@pytest.mark.parametrize("sc, says", [
+    pytest.param(euler_to(1e15), ["would take", "steps of", "time.integrator: krylov", "coarser particles.spacing"],
+                 id="explicit-to-1e15-s"),
+    pytest.param(cylinder(particles={"spacing": 1e-4}), ["of memory", "is available", "coarser particles.spacing"],
+                 id="1e10-particles"),
+    pytest.param(rod(particles={"spacing": 1e-10}), ["of memory", "half the particles"], id="line-4e10-particles"),
+])
+def test_refusal_is_one_line_with_the_estimate_and_what_to_change(sc, says):
+    with pytest.raises(TooLargeError) as info:
+        budget.refuse_if_too_large(sc, "big.yaml")
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith("big.yaml: refused before the run")
+    for part in ["particles", "at the peak", "explicit limit", "particle-steps/s", "--allow-large", *says]:
+        assert part in msg, part
+
+
+def test_particles_alone_are_refused_only_for_memory():
+    assert budget.refuse_if_too_large(euler_to(1e15), "x.yaml", particles_only=True)
+    with pytest.raises(TooLargeError, match="of memory"):
+        budget.refuse_if_too_large(cylinder(particles={"spacing": 1e-4}), "x.yaml", particles_only=True)
+
+
+@pytest.mark.parametrize("sc", SHIPPED)
+def test_the_shipped_scenes_fit(sc):
+    est = budget.refuse_if_too_large(sc, "scene.yaml")
+    assert est.seconds < 60 and est.memory < 1e9
+
+
+PEAK = """
+import json, resource, sys
+from soilsph import parse_scenario, simulate, write
+from soilsph.budget import estimate
+small, big = (parse_scenario(json.loads(a)) for a in sys.argv[1:3])
+write(simulate(small), sys.argv[3] + "/small.nc")
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+write(simulate(big), sys.argv[3] + "/big.nc")
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print((after - before) / estimate(big).memory)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("particles, outputs", [
+    ({"kernel": "gaussian"}, 1), ({"kernel": "wendland_c2"}, 1), ({"kernel": "gaussian", "smoothing_ratio": 2.0}, 1),
+    ({"kernel": "gaussian", "arrangement": "rectangular"}, 20),
+])
+def test_peak_memory_of_a_run_is_within_a_third_of_the_estimate(tmp_path, particles, outputs):
+    """Peak resident memory of run and write above the process's own, about 2e5 particles."""
+    times = [DAY * (k + 1) / outputs for k in range(outputs)]
+    base = {"domain": {"radius": 5.0}, "time": {"end": DAY, "outputs": times, "integrator": "euler", "step": None}}
+    small = cylinder(particles={**particles, "spacing": 0.25}, **base)
+    big = cylinder(particles={**particles, "spacing": 0.02}, **base)
+    proc = subprocess.run([sys.executable, "-c", PEAK, small.to_json(), big.to_json(), str(tmp_path)],
+                          capture_output=True, text=True, check=True)
+    assert 1 / 1.33 <= float(proc.stdout) <= 1.33
