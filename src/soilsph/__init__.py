@@ -1,11 +1,41 @@
 """soilsph: SPH simulation of coupled heat and moisture transfer in unsaturated soil."""
 
+import importlib
+import sys
+import types
+
 __version__ = "0.1.0"
 
-from .io import read, write  # noqa: E402
-from .scenario import ScenarioError, load_scenario, parse_scenario  # noqa: E402
-from .simulate import simulate  # noqa: E402
-from .system import StabilityError  # noqa: E402
+# The public names load their modules on first use (PEP 562): ``import soilsph`` stays
+# light, so the command line starts, and answers Ctrl-C, before numba and xarray load.
+_EXPORTS = {
+    "load_scenario": "scenario", "parse_scenario": "scenario", "ScenarioError": "scenario",
+    "simulate": "simulate", "write": "io", "read": "io", "StabilityError": "errors",
+}
 
 __all__ = ["load_scenario", "parse_scenario", "simulate", "write", "read", "ScenarioError",
            "StabilityError", "__version__"]
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))
+
+
+class _Package(types.ModuleType):
+    def __setattr__(self, name, value):
+        # Importing the submodule soilsph.simulate binds it here under the name of the
+        # function it defines; soilsph.simulate stays the function.
+        if name == "simulate" and isinstance(value, types.ModuleType):
+            value = value.simulate
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package
