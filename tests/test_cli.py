@@ -1,4 +1,6 @@
 import json
+import os
+import signal
 import subprocess
 import sys
 
@@ -76,3 +78,200 @@ def test_console_script_is_installed(small_rod, tmp_path):
     proc = subprocess.run([sys.executable, "-m", "soilsph.cli", "validate", str(small_rod)],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+# -- refused before the work ---------------------------------------------------------------
+
+CONFIG = SCENES.parent / "config.yaml"
+ROD_POINT = "spacing_ratio~25/rule~volume_fraction/operator~brookshaw"
+
+
+def commands(tmp_path, scenario, result):
+    """Every output option: (name, argv with OUT where the output goes, its inputs)."""
+    gather = ["sweep-gather", str(CONFIG), "rod", str(result)]
+    return {
+        "run -o": ["run", str(scenario), "-o", "OUT"],
+        "particles -o": ["particles", str(scenario), "-o", "OUT"],
+        "sweep-run -o": ["sweep-run", str(CONFIG), "rod", ROD_POINT, "-o", "OUT"],
+        "sweep-gather --nc": gather + ["--nc", "OUT", "--csv", str(tmp_path / "t.csv"), "--md", str(tmp_path / "t.md")],
+        "sweep-gather --csv": gather + ["--nc", str(tmp_path / "t.nc"), "--csv", "OUT", "--md", str(tmp_path / "t.md")],
+        "sweep-gather --md": gather + ["--nc", str(tmp_path / "t.nc"), "--csv", str(tmp_path / "t.csv"), "--md", "OUT"],
+        "figure -o": ["figure", "fig05", str(result), "-o", "OUT"],
+    }
+
+
+# Each: the output path from (tmp_path, the command's own input file), and the reason's words.
+BAD_OUTPUTS = {
+    "existing-directory": (lambda tmp, own: str(tmp), "it is a directory"),
+    "unwritable-directory": (lambda tmp, own: "/sys/soilsph-test.nc", "no file can be created in /sys"),
+    "its-own-input": (lambda tmp, own: str(own), "it is also an input"),
+    "dev-null": (lambda tmp, own: os.devnull, "not a regular file"),
+    "empty": (lambda tmp, own: "", "the path is empty"),
+    "name-too-long": (lambda tmp, own: str(tmp / ("r" * 240 + ".nc")), "more than the 255 bytes"),
+    "under-a-file": (lambda tmp, own: str(tmp / "rod.yaml" / "out.nc"), "is not a directory"),
+}
+
+
+@pytest.fixture
+def result_file(tmp_path):
+    path = tmp_path / "result.nc"
+    path.write_bytes(b"not read: the output is refused first")
+    return path
+
+
+@pytest.fixture
+def no_command_runs(monkeypatch):
+    import soilsph.cli as cli
+
+    def refuse(args):
+        raise AssertionError("the command ran")
+
+    for name in ("_run", "_particles", "_sweep_run", "_sweep_gather", "_figure"):
+        monkeypatch.setattr(cli, name, refuse)
+
+
+@pytest.mark.parametrize("case", BAD_OUTPUTS)
+@pytest.mark.parametrize("option", ["run -o", "particles -o", "sweep-run -o", "sweep-gather --nc",
+                                    "sweep-gather --csv", "sweep-gather --md", "figure -o"])
+def test_an_output_that_cannot_be_written_is_refused_before_the_command(
+        option, case, small_rod, result_file, tmp_path, capsys, no_command_runs):
+    make, reason = BAD_OUTPUTS[case]
+    own = {"sweep-run -o": CONFIG, "sweep-gather --nc": result_file, "sweep-gather --csv": result_file,
+           "sweep-gather --md": result_file, "figure -o": result_file}.get(option, small_rod)
+    out = make(tmp_path, own)
+    argv = [out if a == "OUT" else a for a in commands(tmp_path, small_rod, result_file)[option]]
+    before = sorted(os.listdir(tmp_path))
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith(f"soilsph: cannot write {out or repr(out)}: ") and reason in err
+    assert sorted(os.listdir(tmp_path)) == before
+
+
+def test_two_outputs_of_one_command_may_not_be_one_file(tmp_path, result_file, capsys, no_command_runs):
+    same = str(tmp_path / "t.nc")
+    assert main(["sweep-gather", str(CONFIG), "rod", str(result_file), "--nc", same, "--csv", same,
+                 "--md", str(tmp_path / "t.md")]) == 2
+    assert "it is named twice" in capsys.readouterr().err
+
+
+def test_missing_directories_are_created_for_every_output(small_rod, tmp_path):
+    out = tmp_path / "a" / "b" / "rod.nc"
+    assert main(["particles", str(small_rod), "-o", str(out)]) == 0
+    assert os.listdir(out.parent) == ["rod.nc"]
+
+
+HEAVY = ["numba", "xarray", "matplotlib", "scipy"]
+PROBE = """
+import sys
+from soilsph.cli import main
+status = main(sys.argv[1:])
+print(status, *[m for m in %r if m in sys.modules])
+""" % HEAVY
+
+
+def huge(tmp_path, spacing=1e-4, **time):
+    """The cylinder at 1e-4 m (7.9e9 particles), or another spacing with other times."""
+    d = scene_dict("cylinder")
+    d["particles"]["spacing"] = spacing
+    d["time"].update(time)
+    return write_yaml(tmp_path / "huge.yaml", d)
+
+
+@pytest.mark.parametrize("argv", [
+    pytest.param(lambda tmp, rod: ["run", str(rod), "-o", "/sys/x.nc"], id="run-unwritable"),
+    pytest.param(lambda tmp, rod: ["run", str(rod), "-o", str(tmp)], id="run-directory"),
+    pytest.param(lambda tmp, rod: ["figure", "fig05", str(rod), "-o", str(tmp)], id="figure-directory"),
+    pytest.param(lambda tmp, rod: ["run", str(huge(tmp)), "-o", str(tmp / "x.nc")], id="run-1e10-particles"),
+    pytest.param(lambda tmp, rod: ["particles", str(huge(tmp)), "-o", str(tmp / "x.nc")], id="particles-1e10"),
+    pytest.param(lambda tmp, rod: ["run", str(huge(tmp, 0.05, integrator="euler", end=1e15, outputs=[1e15])),
+                                   "-o", str(tmp / "x.nc")], id="run-euler-to-1e15-s"),
+])
+def test_refusals_come_before_numba_xarray_or_any_allocation(argv, tmp_path, small_rod):
+    proc = subprocess.run([sys.executable, "-c", PROBE, *argv(tmp_path, small_rod)], capture_output=True, text=True)
+    assert proc.stdout.split() == ["2"], proc.stdout  # exit status 2 and no heavy module loaded
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert not (tmp_path / "x.nc").exists()
+
+
+def test_a_run_too_large_says_what_it_needs_and_allow_large_lets_it_go(small_rod, tmp_path, capsys, monkeypatch):
+    from soilsph import budget
+
+    out = tmp_path / "rod.nc"
+    monkeypatch.setattr(budget, "LONGEST_RUN", 1e-9)
+    assert main(["run", str(small_rod), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(small_rod) in err and "--allow-large" in err and not out.exists()
+    for part in ("particles", "at the peak", "steps of", "particle-steps/s", "coarser particles.spacing"):
+        assert part in err
+    assert main(["run", str(small_rod), "-o", str(out), "--allow-large", "-q"]) == 0 and out.exists()
+
+
+def test_validate_prints_the_estimate_and_whether_run_would_refuse(tmp_path, capsys):
+    assert main(["validate", str(SCENES / "cylinder.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "valid cylinder scenario; estimate: 31,416 particles" in out and "refuse" not in out
+    assert main(["validate", str(huge(tmp_path))]) == 0
+    assert "run would refuse it without --allow-large: it needs about" in capsys.readouterr().out
+
+
+def test_a_failed_write_is_one_line_exit_3_and_keeps_the_old_file(small_rod, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "rod.nc"
+    out.write_text("old")
+
+    def hdf_error(*args, **kwargs):
+        raise RuntimeError("NetCDF: HDF error")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", hdf_error)
+    assert main(["run", str(small_rod), "-o", str(out), "-q"]) == 3
+    err = capsys.readouterr().err
+    assert err == f"soilsph: cannot write {out}: NetCDF: HDF error; the existing file is unchanged\n"
+    assert out.read_text() == "old" and sorted(os.listdir(tmp_path)) == ["rod.nc", "rod.yaml"]
+
+
+# -- signals ---------------------------------------------------------------------------------
+
+def long_rod(tmp_path):
+    d = scene_dict("rod")
+    d["particles"]["spacing"] = 0.0005
+    d["time"] = {"end": 1.5, "outputs": [1.5], "step": 1e-6}  # minutes of explicit steps
+    return write_yaml(tmp_path / "long.yaml", d)
+
+
+@pytest.mark.parametrize("signame, after", [
+    ("SIGINT", "argparse"), ("SIGINT", "pydantic"), ("SIGINT", "xarray"), ("SIGINT", "numba"),
+    ("SIGINT", "soilsph.simulate"), ("SIGTERM", "pydantic"), ("SIGTERM", "soilsph.simulate"),
+])
+def test_a_stop_signal_at_any_moment_is_one_line_and_leaves_nothing(tmp_path, signame, after):
+    """Sent as soon as the child has imported ``after`` (told by -X importtime): from
+    argparse, the first import of ``main``, on through the imports, numba's set-up and
+    the solve.  (Before ``main``, in the interpreter's own start-up, Python answers.)"""
+    out = tmp_path / "out" / "long.nc"
+    proc = subprocess.Popen([sys.executable, "-X", "importtime", "-m", "soilsph.cli", "run", str(long_rod(tmp_path)),
+                             "-o", str(out), "-q"], stderr=subprocess.PIPE, text=True)
+    lines = []
+    for line in proc.stderr:
+        lines.append(line)
+        if line.startswith("import time:") and line.rsplit("|", 1)[-1].strip() == after:
+            break
+    proc.send_signal(getattr(signal, signame))
+    lines += proc.stderr.readlines()
+    proc.wait()
+    said = [line for line in lines if not line.startswith("import time:")]
+    assert proc.returncode == 128 + getattr(signal, signame), said
+    assert len(said) == 1 and signame in said[0] and "no partial output left" in said[0]
+    assert not out.parent.exists() or os.listdir(out.parent) == []
+
+
+def test_schema_into_a_closed_pipe_exits_quietly():
+    proc = subprocess.Popen([sys.executable, "-m", "soilsph.cli", "schema"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the first line is written
+    err = proc.stderr.read()
+    assert proc.wait() == 128 + signal.SIGPIPE and err == b""
+
+
+def test_schema_piped_into_head_prints_no_error():
+    proc = subprocess.run(f"{sys.executable} -m soilsph.cli schema | head -1", shell=True, capture_output=True,
+                          text=True)
+    assert proc.stdout == "{\n" and proc.stderr == ""

@@ -1,3 +1,4 @@
+import os
 import signal
 import subprocess
 import sys
@@ -11,7 +12,7 @@ from soilsph import read, simulate, write
 from soilsph.scenario import scenario_from_json
 from soilsph.variables import VARIABLES
 
-from conftest import rod
+from conftest import ROOT, rod
 
 
 @pytest.fixture(scope="module")
@@ -82,19 +83,81 @@ def test_failed_write_leaves_nothing(rod_result, tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_killed_run_leaves_no_result(tmp_path):
-    """A run killed mid-solve leaves neither the result nor a partial file."""
+# A real dataset big enough (96 MB, incompressible) that its write takes a while,
+# written by the ``particles`` command, so the CLI's signal handling is the one at work.
+BIG_WRITE = """
+import importlib
+import sys
+import numpy as np
+import xarray as xr
+from soilsph import cli
+big = xr.Dataset({f"v{i}": ("particle", np.random.default_rng(i).random(1_000_000)) for i in range(12)})
+importlib.import_module("soilsph.simulate").particle_dataset = lambda scenario: big
+sys.exit(cli.main(["particles", sys.argv[1], "-o", sys.argv[2]]))
+"""
+
+
+def _has_data(directory, pattern):
+    try:
+        return any(p.stat().st_size > 0 for p in directory.glob(pattern))
+    except FileNotFoundError:
+        return False
+
+
+def _stop_during_write(tmp_path, signum):
+    """Start the big write, send ``signum`` once its temporary has data, and wait."""
     import yaml
     from conftest import scene_dict
-    d = scene_dict("rod")
-    d["particles"]["spacing"] = 0.0005
-    d["time"] = {"end": 1.5, "outputs": [1.5], "step": 1e-6}
-    scen = tmp_path / "long.yaml"
-    scen.write_text(yaml.safe_dump(d))
-    out = tmp_path / "out" / "long.nc"
-    proc = subprocess.Popen([sys.executable, "-m", "soilsph.cli", "run", str(scen), "-o", str(out), "-q"])
-    time.sleep(4.0)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    assert not out.exists()
-    assert not out.parent.exists() or list(out.parent.iterdir()) == []
+    scen = tmp_path / "rod.yaml"
+    scen.write_text(yaml.safe_dump(scene_dict("rod")))
+    out = tmp_path / "out" / "big.nc"
+    proc = subprocess.Popen([sys.executable, "-c", BIG_WRITE, str(scen), str(out)], stderr=subprocess.PIPE, text=True)
+    pattern = f".big.nc.*.{proc.pid}.soilsph-tmp"
+    deadline = time.monotonic() + 120
+    while not _has_data(out.parent, pattern):
+        assert proc.poll() is None, proc.stderr.read()
+        assert time.monotonic() < deadline
+        time.sleep(0.001)
+    proc.send_signal(signum)
+    return proc, proc.communicate(timeout=120)[1], out, pattern
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
+def test_a_stop_signal_during_the_write_leaves_neither_result_nor_temporary(tmp_path, signum):
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "big.nc").write_text("old")
+    proc, err, out, _ = _stop_during_write(tmp_path, signum)
+    assert proc.returncode == 128 + signum
+    assert err.count("\n") == 1 and signal.Signals(signum).name in err and "Traceback" not in err
+    assert out.read_text() == "old" and os.listdir(out.parent) == ["big.nc"]
+
+
+def test_a_kill_during_the_write_leaves_a_named_temporary_that_the_next_write_removes(tmp_path, rod_result):
+    proc, _, out, pattern = _stop_during_write(tmp_path, signal.SIGKILL)
+    assert proc.returncode == -signal.SIGKILL
+    left = list(out.parent.glob(pattern))
+    assert len(left) == 1 and not out.exists()  # named for what it is, with the killed PID
+    write(rod_result[1], out)
+    assert os.listdir(out.parent) == ["big.nc"]
+    assert read(out).sizes == rod_result[1].sizes
+
+
+FILE_SIZE_LIMIT = """
+import resource, signal, subprocess, sys
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # ignored, so the write gets EFBIG instead
+resource.setrlimit(resource.RLIMIT_FSIZE, (65536, 65536))
+sys.exit(subprocess.run(sys.argv[1:]).returncode)
+"""
+
+
+def test_the_file_size_limit_ends_in_one_line_the_old_file_kept_and_no_temporary(tmp_path):
+    out = tmp_path / "particles.nc"
+    out.write_text("old")
+    scene = ROOT / "config" / "scenes" / "cylinder.yaml"  # 31,400 particles: a few hundred kB
+    proc = subprocess.run([sys.executable, "-c", FILE_SIZE_LIMIT, sys.executable, "-m", "soilsph.cli",
+                           "particles", str(scene), "-o", str(out)],
+                          capture_output=True, text=True, env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    assert proc.returncode == 3, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert f"cannot write {out}: the file-size limit of 65536 bytes was reached" in proc.stderr
+    assert out.read_text() == "old" and os.listdir(tmp_path) == ["particles.nc"]

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import itertools
 import json
-from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
-from .io import read, write
 from .scenario import load_scenario
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 #: Sweep parameter -> scenario field it overrides.
 PARAMETERS = {
@@ -75,18 +76,27 @@ def overrides(scene_path, sweep: dict, point: dict) -> list[str]:
     return sets
 
 
+def point_scenario(scene_path, sweep: dict, point: dict):
+    """The scenario of one sweep point: the base scene with the point's overrides."""
+    return load_scenario(scene_path, overrides(scene_path, sweep, point))
+
+
 def run_point(scene_path, sweep: dict, point: dict, output) -> None:
     """Run one sweep point and write its full result (all particles) to ``output``."""
+    from .io import write
     from .simulate import simulate
 
-    sc = load_scenario(scene_path, overrides(scene_path, sweep, point))
-    ds = simulate(sc)
+    ds = simulate(point_scenario(scene_path, sweep, point))
     ds.attrs["sweep_point"] = point_name(point)
     write(ds, output)
 
 
 def gather(files, sweep: dict) -> xr.Dataset:
     """One dataset, one dimension per swept parameter (plus time); NaN where a point is absent."""
+    import xarray as xr
+
+    from .io import read
+
     vary = sweep["vary"]
     names = list(vary)
     shape = [len(vary[n]) for n in names]
@@ -142,11 +152,14 @@ def table(ds: xr.Dataset) -> tuple[str, str]:
 
 
 def write_gathered(files, sweep: dict, out_nc, out_csv, out_md) -> None:
+    from .files import write_text
+    from .io import write
+
     ds = gather(list(files), sweep)
     write(ds, out_nc)
     csv, md = table(ds)
-    Path(out_csv).write_text(csv)
-    Path(out_md).write_text(md)
+    write_text(out_csv, csv)
+    write_text(out_md, md)
 
 
 def observed_order(spacings, errors) -> float:

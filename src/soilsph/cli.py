@@ -1,30 +1,36 @@
 """Command line: ``soilsph run | validate | schema``.
 
 Bad input ends with exit status 2 and one line on stderr naming the field and the
-reason; no traceback, and no output file.
+reason; no traceback, and no output file.  So does an output path that could not be
+written and a run too large for the machine, both refused before the work.  A write
+that fails ends with status 3; SIGINT, SIGTERM and SIGHUP with 128 + the signal, one
+line and no partial file.  The heavy modules load inside the commands, after the
+signal handlers are in place.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
+import os
+import signal
 import sys
-import warnings
 from pathlib import Path
 
-from .scenario import ScenarioError, json_schema, load_scenario
-from .system import StabilityError
+from .errors import Stopped
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
+EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE  # what a C tool killed by SIGPIPE reports
 
 
 def _run(args) -> int:
+    import warnings
+
     from .io import write
+    from .scenario import load_scenario
     from .simulate import simulate
 
     scenario = load_scenario(args.scenario, args.set)
-    out = Path(args.output) if args.output else Path("results/runs") / (Path(args.scenario).stem + ".nc")
+    out = Path(_run_output(args))
     with warnings.catch_warnings():
         warnings.simplefilter("always")
         warnings.showwarning = lambda msg, cat, *a, **k: print(f"soilsph: warning: {msg}", file=sys.stderr)
@@ -39,6 +45,7 @@ def _run(args) -> int:
 
 def _particles(args) -> int:
     from .io import write
+    from .scenario import load_scenario
     from .simulate import particle_dataset
 
     write(particle_dataset(load_scenario(args.scenario, args.set)), args.output)
@@ -54,11 +61,8 @@ def _figure(args) -> int:
 
 def _sweep_run(args) -> int:
     from .atlas import parse_point, run_point
-    from .pipeline import load_config
 
-    cfg = load_config(args.config, args.atlas)
-    sweep = cfg.sweeps[args.sweep].model_dump()
-    scene = Path(args.config).parent / "scenes" / f"{sweep['base']}.yaml"
+    sweep, scene = _sweep(args)
     run_point(scene, sweep, parse_point(sweep, args.point), args.output)
     return 0
 
@@ -73,17 +77,84 @@ def _sweep_gather(args) -> int:
 
 
 def _validate(args) -> int:
+    from . import budget
+    from .scenario import load_scenario
+
     sc = load_scenario(args.scenario, args.set)
-    print(f"{args.scenario}: valid {sc.scene} scenario")
+    est = budget.estimate(sc)
+    refused = "; ".join(budget.problems(est))
+    print(f"{args.scenario}: valid {sc.scene} scenario; estimate: {est.summary()}"
+          + (f"; run would refuse it without --allow-large: {refused}" if refused else ""))
     return 0
 
 
 def _schema(args) -> int:
+    import json
+
+    from .scenario import json_schema
+
     print(json.dumps(json_schema(), indent=2))
     return 0
 
 
+def _run_output(args) -> str:
+    return args.output if args.output is not None else str(Path("results/runs") / (Path(args.scenario).stem + ".nc"))
+
+
+def _sweep(args) -> tuple[dict, Path]:
+    """The sweep that ``sweep-run`` names, and its base scene file."""
+    from .pipeline import load_config
+
+    sweep = load_config(args.config, args.atlas).sweeps[args.sweep].model_dump()
+    return sweep, Path(args.config).parent / "scenes" / f"{sweep['base']}.yaml"
+
+
+def _paths(args) -> tuple[list[str], list[str]]:
+    """(outputs, inputs) of a command; an output may be none of its inputs."""
+    if args.command == "run":
+        return [_run_output(args)], [args.scenario]
+    if args.command == "particles":
+        return [args.output], [args.scenario]
+    if args.command == "sweep-run":
+        return [args.output], [args.config, str(_sweep(args)[1])]
+    if args.command == "sweep-gather":
+        return [args.nc, args.csv, args.md], [args.config, *args.inputs]
+    if args.command == "figure":  # figures.py writes a PDF beside the PNG
+        pdf = [str(Path(args.output).with_suffix(".pdf"))] if Path(args.output).name else []
+        return list(dict.fromkeys([args.output, *pdf])), list(args.inputs)
+    return [], []
+
+
+def _scenario_to_run(args):
+    """(scenario, where it comes from) of a command that runs one or builds its particles."""
+    if args.command in ("run", "particles"):
+        from .scenario import load_scenario
+
+        return load_scenario(args.scenario, args.set), args.scenario
+    if args.command == "sweep-run":
+        from .atlas import parse_point, point_scenario
+
+        sweep, scene = _sweep(args)
+        return point_scenario(scene, sweep, parse_point(sweep, args.point)), f"{scene} at {args.point}"
+    return None, None
+
+
+def _refuse_before_work(args) -> None:
+    """Refuse an output path the command could not write and a run too large for the
+    machine, before anything heavy is imported or allocated."""
+    from .files import check
+
+    check(*_paths(args))
+    scenario, source = _scenario_to_run(args)
+    if scenario is not None and not getattr(args, "allow_large", False):
+        from .budget import refuse_if_too_large
+
+        refuse_if_too_large(scenario, source, particles_only=args.command == "particles")
+
+
 def parser() -> argparse.ArgumentParser:
+    import argparse
+
     p = argparse.ArgumentParser(prog="soilsph", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scenario and write its NetCDF result")
@@ -124,22 +195,95 @@ def parser() -> argparse.ArgumentParser:
     fig.set_defaults(func=_figure)
     sch = sub.add_parser("schema", help="print the JSON Schema of scenario files")
     sch.set_defaults(func=_schema)
+    for p_ in (run, part, srun):
+        p_.add_argument("--allow-large", action="store_true",
+                        help="run even when the estimate exceeds this machine's memory or a day's work")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
+    restore = _catch_stop_signals()
+    try:
+        return _dispatch(argv)
+    except KeyboardInterrupt as err:  # Stopped, or a SIGINT that came before the handler
+        signum = getattr(err, "signum", signal.SIGINT)
+        what = {signal.SIGTERM: "terminated", signal.SIGHUP: "hung up"}.get(signum, "interrupted")
+        print(f"soilsph: {what} ({signal.Signals(signum).name}); no partial output left", file=sys.stderr)
+        return 128 + signum
+    except BrokenPipeError:
+        _silence_closed_pipe()
+        return EXIT_BROKEN_PIPE
+    finally:
+        restore()
+
+
+def _dispatch(argv) -> int:
     args = parser().parse_args(argv)
     try:
+        _refuse_before_work(args)
         return args.func(args)
-    except ScenarioError as err:
+    except Exception as err:
+        status = _exit_status(err)
+        if status is None:
+            raise
         print(f"soilsph: {err}", file=sys.stderr)
+        return status
+
+
+def _exit_status(err: Exception) -> int | None:
+    """The exit status of an error that ends a command with one line; None for a bug."""
+    from .errors import OutputError, StabilityError, TooLargeError, WriteError
+
+    if isinstance(err, (OutputError, TooLargeError)):
         return EXIT_BAD_INPUT
-    except StabilityError as err:
-        print(f"soilsph: {err}", file=sys.stderr)
+    if isinstance(err, StabilityError):
         return EXIT_BAD_INPUT if "exceeds" in str(err) else EXIT_RUN_FAILED
-    except KeyboardInterrupt:
-        print("soilsph: interrupted; no result written", file=sys.stderr)
-        return 130
+    if isinstance(err, WriteError):
+        return EXIT_RUN_FAILED
+    from .scenario import ScenarioError  # last: only a command that read a scenario has it loaded
+
+    return EXIT_BAD_INPUT if isinstance(err, ScenarioError) else None
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def _catch_stop_signals():
+    """Make SIGINT, SIGTERM (Snakemake's and SLURM's) and SIGHUP raise Stopped, so that
+    unwinding removes any temporary file.  A signal the caller ignores stays ignored;
+    returns what puts the previous handlers back."""
+    previous = {}
+    for signum in _STOP_SIGNALS:
+        try:
+            if signal.getsignal(signum) is not signal.SIG_IGN:
+                previous[signum] = signal.signal(signum, _stop)
+        except ValueError:  # not the main thread: signals stay the caller's
+            break
+
+    def restore():
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+    return restore
+
+
+def _stop(signum, frame):
+    # A second signal must not cut short the unwinding that removes temporaries.
+    for other in _STOP_SIGNALS:
+        if signal.getsignal(other) is _stop:
+            signal.signal(other, signal.SIG_IGN)
+    raise Stopped(signum)
+
+
+def _silence_closed_pipe() -> None:
+    """The reader has gone (``soilsph schema | head -1``): point stdout and stderr at
+    /dev/null, so that flushing them at exit fails neither, and say nothing."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        for stream in (sys.stdout, sys.stderr):
+            os.dup2(devnull, stream.fileno())
+    except (OSError, ValueError, AttributeError):  # streams without a descriptor (tests capture them)
+        pass
 
 
 if __name__ == "__main__":
