@@ -69,9 +69,8 @@ def _sweep_run(args) -> int:
 
 def _sweep_gather(args) -> int:
     from .atlas import write_gathered
-    from .pipeline import load_config
 
-    sweep = load_config(args.config, args.atlas).sweeps[args.sweep].model_dump()
+    sweep, _ = _sweep(args)
     write_gathered(args.inputs, {**sweep, "name": args.sweep}, args.nc, args.csv, args.md)
     return 0
 
@@ -98,11 +97,13 @@ def _schema(args) -> int:
 
 
 def _run_output(args) -> str:
-    return args.output if args.output is not None else str(Path("results/runs") / (Path(args.scenario).stem + ".nc"))
+    if args.output is not None:
+        return args.output
+    return str(Path("results/runs") / (Path(args.scenario).stem + ".nc"))
 
 
 def _sweep(args) -> tuple[dict, Path]:
-    """The sweep that ``sweep-run`` names, and its base scene file."""
+    """The sweep that ``sweep-run`` or ``sweep-gather`` names, and its base scene file."""
     from .pipeline import load_config
 
     sweep = load_config(args.config, args.atlas).sweeps[args.sweep].model_dump()
