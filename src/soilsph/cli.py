@@ -15,7 +15,7 @@ import signal
 import sys
 from pathlib import Path
 
-from .errors import Stopped
+from .errors import STOP_SIGNALS, Stopped
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3
@@ -206,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     restore = _catch_stop_signals()
     try:
         return _dispatch(argv)
-    except KeyboardInterrupt as err:  # Stopped, or a SIGINT that came before the handler
+    except KeyboardInterrupt as err:  # Stopped; a bare KeyboardInterrupt counts as SIGINT
         signum = getattr(err, "signum", signal.SIGINT)
         what = {signal.SIGTERM: "terminated", signal.SIGHUP: "hung up"}.get(signum, "interrupted")
         print(f"soilsph: {what} ({signal.Signals(signum).name}); no partial output left", file=sys.stderr)
@@ -241,12 +241,9 @@ def _exit_status(err: Exception) -> int | None:
         return EXIT_BAD_INPUT if "exceeds" in str(err) else EXIT_RUN_FAILED
     if isinstance(err, WriteError):
         return EXIT_RUN_FAILED
-    from .scenario import ScenarioError  # last: only a command that read a scenario has it loaded
+    from .scenario import ScenarioError  # last: it loads pydantic, which a refused path does not need
 
     return EXIT_BAD_INPUT if isinstance(err, ScenarioError) else None
-
-
-_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _catch_stop_signals():
@@ -254,7 +251,7 @@ def _catch_stop_signals():
     unwinding removes any temporary file.  A signal the caller ignores stays ignored;
     returns what puts the previous handlers back."""
     previous = {}
-    for signum in _STOP_SIGNALS:
+    for signum in STOP_SIGNALS:
         try:
             if signal.getsignal(signum) is not signal.SIG_IGN:
                 previous[signum] = signal.signal(signum, _stop)
@@ -270,7 +267,7 @@ def _catch_stop_signals():
 
 def _stop(signum, frame):
     # A second signal must not cut short the unwinding that removes temporaries.
-    for other in _STOP_SIGNALS:
+    for other in STOP_SIGNALS:
         if signal.getsignal(other) is _stop:
             signal.signal(other, signal.SIG_IGN)
     raise Stopped(signum)

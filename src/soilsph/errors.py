@@ -6,6 +6,12 @@ before it has loaded numba or xarray.
 
 from __future__ import annotations
 
+import signal
+
+#: The signals that stop a run cleanly (exit 128 + the signal, no partial file): Ctrl-C,
+#: what Snakemake and SLURM send, and a closed terminal.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
 
 class StabilityError(RuntimeError):
     """A step the scheme cannot take stably, or a run that went wrong."""

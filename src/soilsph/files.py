@@ -21,7 +21,7 @@ import stat
 from contextlib import contextmanager, suppress
 from pathlib import Path
 
-from .errors import OutputError, Stopped, WriteError
+from .errors import STOP_SIGNALS, OutputError, Stopped, WriteError
 
 TEMPORARY_SUFFIX = ".soilsph-tmp"
 _HOST = re.sub(r"[^A-Za-z0-9_-]", "_", socket.gethostname().split(".")[0]) or "host"
@@ -160,9 +160,6 @@ def replacing(path: str | os.PathLike):
         kept = "the existing file is unchanged" if path.exists() else "nothing was written"
         raise WriteError(f"cannot write {path}: {cause}; {kept}") from err
     held.release()
-
-
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 class HeldSignals:
