@@ -254,6 +254,8 @@ def test_a_stop_signal_at_any_moment_is_one_line_and_leaves_nothing(tmp_path, si
         lines.append(line)
         if line.startswith("import time:") and line.rsplit("|", 1)[-1].strip() == after:
             break
+    else:
+        pytest.fail(f"{after} was not imported: {lines[-3:]}")
     proc.send_signal(getattr(signal, signame))
     lines += proc.stderr.readlines()
     proc.wait()
