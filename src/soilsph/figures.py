@@ -30,7 +30,7 @@ def _save(fig, output) -> None:
     output = Path(output)
     for path in dict.fromkeys([output, output.with_suffix(".pdf")]):
         with replacing(path) as tmp:  # the temporary's name does not end in the format
-            fig.savefig(tmp, format=path.suffix.lstrip(".") or None)
+            fig.savefig(tmp, format=path.suffix.lstrip(".") or plt.rcParams["savefig.format"])
     plt.close(fig)
 
 
