@@ -277,3 +277,12 @@ def test_schema_piped_into_head_prints_no_error():
     proc = subprocess.run(f"{sys.executable} -m soilsph.cli schema | head -1", shell=True, capture_output=True,
                           text=True)
     assert proc.stdout == "{\n" and proc.stderr == ""
+
+
+def test_a_figure_is_written_where_asked_with_its_pdf_and_nothing_else(small_rod, tmp_path):
+    result = tmp_path / "rod.nc"
+    assert main(["run", str(small_rod), "-o", str(result), "-q"]) == 0
+    out = tmp_path / "figures" / "fig05"  # no suffix: matplotlib's default format, PNG
+    assert main(["figure", "fig05", str(result), "-o", str(out)]) == 0
+    assert sorted(os.listdir(out.parent)) == ["fig05", "fig05.pdf"]
+    assert out.read_bytes().startswith(b"\x89PNG")
