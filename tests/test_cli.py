@@ -87,7 +87,7 @@ ROD_POINT = "spacing_ratio~25/rule~volume_fraction/operator~brookshaw"
 
 
 def commands(tmp_path, scenario, result):
-    """Every output option: (name, argv with OUT where the output goes, its inputs)."""
+    """Every output option, and a command line with OUT where that output goes."""
     gather = ["sweep-gather", str(CONFIG), "rod", str(result)]
     return {
         "run -o": ["run", str(scenario), "-o", "OUT"],
