@@ -49,12 +49,21 @@ def available() -> int:
 
 def requested(threads: int | None = None) -> int:
     """The thread count asked for (see the module doc), capped at numba's pool."""
-    if threads is not None:
-        count = _parse(threads, "threads")
-    else:
-        count = next((_parse(os.environ[v], v) for v in _VARIABLES if os.environ.get(v, "").strip()), None)
+    count = _asked(threads)
     pool = available()
     return pool if count is None else min(count, pool)
+
+
+def requested_without_pool(threads=None) -> None:
+    """Refuse a bad count (the argument, then the environment) without loading numba, so
+    the command line can say so before any work."""
+    _asked(threads)
+
+
+def _asked(threads) -> int | None:
+    if threads is not None:
+        return _parse(threads, "threads")
+    return next((_parse(os.environ[v], v) for v in _VARIABLES if os.environ.get(v, "").strip()), None)
 
 
 def for_entries(entries: int, threads: int) -> int:

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.linalg import eigh_tridiagonal
 
 from . import loops
+from ..errors import StabilityError, StepRefused  # noqa: F401  (the integrators and simulate import them from here)
 from .operator import Operator
 from ..schedule import Schedule
 
@@ -70,14 +71,6 @@ def _lanczos_extreme(op: Operator, most: int = 3000, tolerance: float = 1e-3) ->
             if last or residual <= tolerance * ritz:
                 break
     return min(upper, bound)
-
-
-class StabilityError(RuntimeError):
-    """A step the scheme cannot take stably, or a run that went wrong."""
-
-
-class StepRefused(StabilityError):
-    """A step refused before any work: the scenario asks for what the scheme cannot do."""
 
 
 @dataclass(frozen=True)
