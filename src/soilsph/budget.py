@@ -234,7 +234,8 @@ def problems(est: Estimate, particles_only: bool = False) -> list[str]:
     memory = (est.particles + est.held) * PARTICLE_BYTES if particles_only else est.memory
     found = []
     if not memory <= available:  # nan too
-        found.append(f"it needs about {_bytes(memory)} of memory and {_bytes(available)} is available")
+        what = "its particles alone need" if particles_only else "it needs"
+        found.append(f"{what} about {_bytes(memory)} of memory and {_bytes(available)} is available")
     if not particles_only and not est.seconds <= LONGEST_RUN:
         found.append(f"it would take about {_duration(est.seconds)}, more than {_duration(LONGEST_RUN)}")
     return found
@@ -254,7 +255,7 @@ def refuse_if_too_large(scenario, source: str, particles_only: bool = False) -> 
             update={"integrator": "krylov", "step": None})}))
         advice.append(f"time.integrator: krylov (about {_count(krylov.applications)} operator applications, "
                       f"{_duration(krylov.seconds)})")
-    raise TooLargeError(f"{source}: refused before the run: {' and '.join(found)} ({est.summary()}); "
+    raise TooLargeError(f"{source}: refused before the run: {' and '.join(found)} (the run: {est.summary()}); "
                         f"use {' or '.join(advice)}; --allow-large runs it anyway")
 
 
