@@ -109,9 +109,15 @@ def test_refusal_is_one_line_with_the_estimate_and_what_to_change(sc, says):
 
 
 def test_particles_alone_are_refused_only_for_memory():
+<<<<<<< HEAD
     assert budget.refuse_if_too_large(euler_to(1e12), "x.yaml", particles_only=True)
     with pytest.raises(TooLargeError, match="of memory"):
         budget.refuse_if_too_large(cylinder(particles={"spacing": 2e-4}), "x.yaml", particles_only=True)
+=======
+    assert budget.refuse_if_too_large(euler_to(1e15), "x.yaml", particles_only=True)
+    with pytest.raises(TooLargeError, match="its particles alone need about"):
+        budget.refuse_if_too_large(cylinder(particles={"spacing": 1e-4}), "x.yaml", particles_only=True)
+>>>>>>> refuse-early
 
 
 @pytest.mark.parametrize("sc", SHIPPED)
@@ -147,3 +153,9 @@ def test_peak_memory_of_a_run_is_within_a_third_of_the_estimate(tmp_path, partic
     proc = subprocess.run([sys.executable, "-c", PEAK, small.to_json(), big.to_json(), str(tmp_path)],
                           capture_output=True, text=True, check=True)
     assert 1 / 1.33 <= float(proc.stdout) <= 1.33
+
+
+def test_the_mirrored_rkl2_default_matches_the_integrator():
+    from soilsph.engine.integrators import RKL2
+
+    assert budget._RKL2_STEPS_PER_OUTPUT == RKL2.steps_per_output

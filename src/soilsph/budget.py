@@ -65,6 +65,7 @@ LONGEST_RUN = 86400.0
 
 # As the integrators choose them (integrators.py, not imported: it loads numba).
 _DEFAULT_STEP = {"euler": 0.5, "trbdf2": 50.0, "rkl2": 100.0}  # explicit limits
+_RKL2_STEPS_PER_OUTPUT = 16  # integrators.RKL2.steps_per_output, mirrored: importing it loads numba
 _RKL2_SAFETY = 0.9
 _J0_FIRST_ZERO = 2.404825557695773
 
@@ -170,10 +171,8 @@ def estimate(scenario) -> Estimate:
         with np.errstate(all="ignore"):  # an absurd spacing gives inf and nan, which are refused
             counts, lengths = _segments(t.outputs, step)
             if name == "rkl2" and t.step is None:  # its default also keeps a few steps per output
-                from .engine.integrators import RKL2
-
                 gaps = counts * lengths
-                counts = np.maximum(counts, np.ceil(RKL2.steps_per_output * (1 - 1e-12)))
+                counts = np.maximum(counts, float(_RKL2_STEPS_PER_OUTPUT))
                 lengths = gaps / counts
             ratio = lengths / (_RKL2_SAFETY * limit)
             stages = np.maximum(2.0, np.ceil(0.5 * (-1.0 + np.sqrt(9.0 + 16.0 * ratio))))
@@ -240,7 +239,8 @@ def problems(est: Estimate, particles_only: bool = False) -> list[str]:
     memory = (est.particles + est.held) * PARTICLE_BYTES if particles_only else est.memory
     found = []
     if not memory <= available:  # nan too
-        found.append(f"it needs about {_bytes(memory)} of memory and {_bytes(available)} is available")
+        what = "its particles alone need" if particles_only else "it needs"
+        found.append(f"{what} about {_bytes(memory)} of memory and {_bytes(available)} is available")
     if not particles_only and not est.seconds <= LONGEST_RUN:
         found.append(f"it would take about {_duration(est.seconds)}, more than {_duration(LONGEST_RUN)}")
     return found
@@ -260,7 +260,7 @@ def refuse_if_too_large(scenario, source: str, particles_only: bool = False) -> 
             update={"integrator": "krylov", "step": None})}))
         advice.append(f"time.integrator: krylov (about {_count(krylov.applications)} operator applications, "
                       f"{_duration(krylov.seconds)})")
-    raise TooLargeError(f"{source}: refused before the run: {' and '.join(found)} ({est.summary()}); "
+    raise TooLargeError(f"{source}: refused before the run: {' and '.join(found)} (the run: {est.summary()}); "
                         f"use {' or '.join(advice)}; --allow-large runs it anyway")
 
 
