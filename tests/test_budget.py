@@ -109,15 +109,9 @@ def test_refusal_is_one_line_with_the_estimate_and_what_to_change(sc, says):
 
 
 def test_particles_alone_are_refused_only_for_memory():
-<<<<<<< HEAD
     assert budget.refuse_if_too_large(euler_to(1e12), "x.yaml", particles_only=True)
-    with pytest.raises(TooLargeError, match="of memory"):
-        budget.refuse_if_too_large(cylinder(particles={"spacing": 2e-4}), "x.yaml", particles_only=True)
-=======
-    assert budget.refuse_if_too_large(euler_to(1e15), "x.yaml", particles_only=True)
     with pytest.raises(TooLargeError, match="its particles alone need about"):
-        budget.refuse_if_too_large(cylinder(particles={"spacing": 1e-4}), "x.yaml", particles_only=True)
->>>>>>> refuse-early
+        budget.refuse_if_too_large(cylinder(particles={"spacing": 2e-4}), "x.yaml", particles_only=True)
 
 
 @pytest.mark.parametrize("sc", SHIPPED)
