@@ -64,9 +64,8 @@ def test_idle_threads_sleep_unless_the_user_chose_otherwise():
 
 
 def test_the_run_records_its_threads_and_they_change_no_bit(clean_env):
-    # About 12,000 particles (R/10 on a 3 m disk): above the one-thread size.
-    sc = cylinder(domain={"radius": 3.0}, time={"end": 7200.0, "outputs": [3600.0, 7200.0],
-                                                "integrator": "euler", "step": None})
+    # About 31,000 particles (R/10 on a 5 m disk): above the one-thread size.
+    sc = cylinder(time={"end": 7200.0, "outputs": [3600.0, 7200.0], "integrator": "euler", "step": None})
     one = simulate(sc, threads_requested=1)
     assert one.attrs["threads"] == 1 and one.attrs["neighbour_entries"] >= threads.PARALLEL_ENTRIES
     many = simulate(sc, threads_requested=POOL)

@@ -22,9 +22,9 @@ from contextlib import contextmanager
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 #: A second thread pays once the operator has this many stored neighbour entries (about
-#: 4,000 particles with the Gaussian kernel at h = spacing); below it the wake-up of the
-#: sleeping thread costs more than half a loop saves.  See docs/measurements.md.
-PARALLEL_ENTRIES = 100_000
+#: 25,000 particles with the Gaussian kernel at h = spacing); below it waking the sleeping
+#: thread costs more than half a loop saves.  See docs/measurements.md.
+PARALLEL_ENTRIES = 600_000
 
 _VARIABLES = ("SOILSPH_THREADS", "OMP_NUM_THREADS")
 
