@@ -8,6 +8,7 @@ through ``soilsph.scenes``.  Legends sit outside the axes, so they never cover d
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import matplotlib
@@ -227,14 +228,6 @@ def _profiles(run_nc, output, name, number) -> None:
         _save(fig, output)
 
 
-def temperature_profiles(run_nc, output) -> None:
-    _profiles(run_nc, output, "temperature", 7)
-
-
-def moisture_profiles(run_nc, output) -> None:
-    _profiles(run_nc, output, "moisture", 8)
-
-
 HISTORY_RADII = (0.5, 1.0, 1.5, 2.0, 4.0, 6.0)  # r / R
 
 
@@ -269,14 +262,6 @@ def _histories(run_nc, output, name, number) -> None:
         ax.set_title(f"Fig. {number}: {what} against time at several distances\n{_caption(sc, ds)}", fontsize=9)
         _legend_right(ax)
         _save(fig, output)
-
-
-def temperature_histories(run_nc, output) -> None:
-    _histories(run_nc, output, "temperature", 9)
-
-
-def moisture_histories(run_nc, output) -> None:
-    _histories(run_nc, output, "moisture", 10)
 
 
 # -- the accuracy atlas ---------------------------------------------------------------------
@@ -437,10 +422,10 @@ FIGURES = {
     "fig03": arrangement,
     "fig04": arrangement,
     "fig05": rod,
-    "fig07": temperature_profiles,
-    "fig08": moisture_profiles,
-    "fig09": temperature_histories,
-    "fig10": moisture_histories,
+    "fig07": partial(_profiles, name="temperature", number=7),
+    "fig08": partial(_profiles, name="moisture", number=8),
+    "fig09": partial(_histories, name="temperature", number=9),
+    "fig10": partial(_histories, name="moisture", number=10),
     "work_precision": work_precision,
     "convergence": convergence,
     "error_profiles": error_profiles,
