@@ -7,6 +7,9 @@ Markdown tables, messages) goes through here.
 
 from __future__ import annotations
 
+import decimal
+import math
+
 import numpy as np
 
 DAY = 86400.0
@@ -32,3 +35,12 @@ def format_time(t: float, unit: tuple[float, str, str] | None = None) -> str:
 def format_count(n: float) -> str:
     """A count as an integer with thousands separators: 11290 -> '11,290'."""
     return f"{int(round(float(n))):,}"
+
+
+def shown(x: float, toward: str = "nearest", digits: int = 4) -> str:
+    """``x`` to a few significant digits for a message; ``toward="down"`` for a maximum
+    (and ``"up"`` for a minimum) so the number printed is itself allowed."""
+    if not math.isfinite(x):
+        return str(x)
+    rounding = {"nearest": decimal.ROUND_HALF_EVEN, "down": decimal.ROUND_FLOOR, "up": decimal.ROUND_CEILING}
+    return f"{float(decimal.Context(prec=digits, rounding=rounding[toward]).create_decimal(repr(x))):.{digits}g}"

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import codecs
 import copy
-import decimal
 import json
 import math
 import re
@@ -44,6 +43,9 @@ MAX_PARTICLES = 2**32
 MAX_STEPS = 1e9
 
 
+from .labels import shown  # noqa: E402  (messages print numbers the one way)
+
+
 class ScenarioError(ValueError):
     """A scenario that cannot be run: bad file, bad YAML or an invalid field."""
 
@@ -56,14 +58,6 @@ class FieldProblem(ValueError):
         super().__init__(message)
         self.field = field
 
-
-def shown(x: float, toward: str = "nearest", digits: int = 4) -> str:
-    """``x`` to a few significant digits for a message; ``toward="down"`` for a maximum
-    (and ``"up"`` for a minimum) so the number printed is itself allowed."""
-    if not math.isfinite(x):
-        return str(x)
-    rounding = {"nearest": decimal.ROUND_HALF_EVEN, "down": decimal.ROUND_FLOOR, "up": decimal.ROUND_CEILING}
-    return f"{float(decimal.Context(prec=digits, rounding=rounding[toward]).create_decimal(repr(x))):.{digits}g}"
 
 
 def _within_or_zero(low: float):

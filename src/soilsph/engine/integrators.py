@@ -15,8 +15,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from .. import exact
-from ..scenario import shown
+from ..coupling import moisture_from_temperature
+from ..labels import shown
 from . import loops
 from .system import LinearSystem, StabilityError, StepRefused, lanczos
 
@@ -391,7 +391,7 @@ class Krylov(Integrator):
             thermal = combined(theta_of(sy.thermal_diffusivity))
             if not sy.has_moisture:
                 return thermal, None
-            return thermal, combined(exact.moisture_from_temperature(
+            return thermal, combined(moisture_from_temperature(
                 theta_of, thermal_diffusivity=sy.thermal_diffusivity, moisture_diffusivity=sy.moisture_diffusivity,
                 thermal_moisture_diffusivity=sy.thermal_moisture_diffusivity))
 
