@@ -296,7 +296,7 @@ def temperature_rise(x, y, t, *, sources, rectangle: Rectangle, diffusivity):
 def moisture_change(x, y, t, *, sources, rectangle: Rectangle, thermal_diffusivity, moisture_diffusivity,
                     thermal_moisture_diffusivity):
     """w(x, y, t) from the same sums (the moisture identity holds term by term)."""
-    from .exact import moisture_from_temperature
+    from .coupling import moisture_from_temperature
 
     return moisture_from_temperature(
         lambda k: temperature_rise(x, y, t, sources=sources, rectangle=rectangle, diffusivity=k),
