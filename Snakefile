@@ -217,6 +217,8 @@ rule figure_error_profiles:
 
 
 rule stability_report:
+    input:
+        f"config/scenes/{CFG.cylinder_scene}.yaml",
     output:
         report("results/stability/report.md", caption="config/report/stability.rst", category="Stability"),
     threads: 1  # many small cases: it runs beside the sweep points instead of holding both cores
@@ -227,4 +229,4 @@ rule stability_report:
     benchmark:
         "results/benchmarks/stability_report.tsv"
     shell:
-        "python -m soilsph.workflow.stability {output} --threads {threads} 2> {log}"
+        "python -m soilsph.workflow.stability {output} --scene {input} --threads {threads} 2> {log}"

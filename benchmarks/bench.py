@@ -91,15 +91,14 @@ def _setup(target: int, out) -> None:
     """Set-up times and peak memory for one size, in its own process."""
     import tracemalloc
 
-    from soilsph import scenes
     from soilsph.engine.integrators import euler_steps
     from soilsph.engine.operator import assemble, neighbour_pairs, reach
-    from soilsph.simulate import build_system
+    from soilsph.run import build_system
 
     sc = _scenario(target)
     # Compile every loop on a tiny problem first: compilation is not set-up.
     tiny = _scenario(500)
-    tiny_parts = scenes.build_particles(tiny)
+    tiny_parts = tiny.build_particles()
     tiny_op = assemble(tiny_parts, *_kernel(tiny))
     tiny_system = build_system(tiny, tiny_parts, tiny_op)
     tiny_system.explicit_step_limit()
@@ -108,7 +107,7 @@ def _setup(target: int, out) -> None:
     # transient and smaller than the pair arrays it returns.
     tracemalloc.start()
     t0 = time.perf_counter()
-    particles = scenes.build_particles(sc)
+    particles = sc.build_particles()
     t1 = time.perf_counter()
     pairs = neighbour_pairs(particles.position, reach(particles, *_kernel(sc)))
     t2 = time.perf_counter()
@@ -147,15 +146,14 @@ def _timing_cases(setup_rows):
     """Every (size, variant) to time, each a closure running ``steps`` steps."""
     import numba
 
-    from soilsph import scenes
     from soilsph.engine.integrators import euler_steps
     from soilsph.engine.operator import assemble
-    from soilsph.simulate import build_system
+    from soilsph.run import build_system
 
     cases = []
     for row in setup_rows:
         sc = _scenario(row["target"])
-        particles = scenes.build_particles(sc)
+        particles = sc.build_particles()
         assembled = assemble(particles, *_kernel(sc))
         n = assembled.size
         assert n == row["particles"], "the arrangement must be the one whose set-up was measured"

@@ -9,7 +9,7 @@ import warnings
 from pathlib import Path
 
 from soilsph import load_scenario, simulate
-from soilsph.simulate import Engine
+from soilsph.run import Engine
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "config" / "scenes" / "cylinder.yaml"

@@ -12,7 +12,7 @@ import numpy as np
 
 from soilsph import load_scenario
 from soilsph.engine.integrators import euler_steps
-from soilsph.simulate import Engine
+from soilsph.run import Engine
 
 SCENE = Path(__file__).resolve().parents[1] / "config" / "scenes" / "cylinder.yaml"
 sizes = [int(x) for x in os.environ.get("SIZES", "3000 10000 100000 300000").split()]

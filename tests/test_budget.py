@@ -9,7 +9,7 @@ import pytest
 from soilsph import budget, simulate
 from soilsph.errors import TooLargeError
 from soilsph.scenario import load_scenario
-from soilsph.simulate import Engine
+from soilsph.run import Engine
 
 from conftest import SCENES, cylinder, rod
 

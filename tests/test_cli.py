@@ -363,7 +363,7 @@ def long_rod(tmp_path):
 
 @pytest.mark.parametrize("signame, after", [
     ("SIGINT", "argparse"), ("SIGINT", "pydantic"), ("SIGINT", "xarray"), ("SIGINT", "numba"),
-    ("SIGINT", "soilsph.simulate"), ("SIGTERM", "pydantic"), ("SIGTERM", "soilsph.simulate"),
+    ("SIGINT", "soilsph.run"), ("SIGTERM", "pydantic"), ("SIGTERM", "soilsph.run"),
 ])
 def test_a_stop_signal_at_any_moment_is_one_line_and_leaves_nothing(tmp_path, signame, after):
     """Sent as soon as the child has imported ``after`` (told by -X importtime): from

@@ -13,7 +13,7 @@ import yaml
 from soilsph import simulate, write
 from soilsph.workflow import figures
 from soilsph.workflow import sweeps as atlas
-from soilsph.simulate import InadmissibleMoistureWarning, particle_dataset
+from soilsph.results import InadmissibleMoistureWarning, particle_dataset
 
 from conftest import cylinder, rod, scene_dict
 

@@ -92,7 +92,7 @@ import numpy as np
 import xarray as xr
 from soilsph import cli
 big = xr.Dataset({f"v{i}": ("particle", np.random.default_rng(i).random(1_000_000)) for i in range(8)})
-importlib.import_module("soilsph.simulate").particle_dataset = lambda scenario: big
+importlib.import_module("soilsph.results").particle_dataset = lambda scenario: big
 sys.exit(cli.main(["particles", sys.argv[1], "-o", sys.argv[2]]))
 """
 

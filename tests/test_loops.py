@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from soilsph import scenes
 from soilsph.engine import loops
 from soilsph.engine.operator import assemble, csr_from_pairs, neighbour_pairs
 
@@ -15,7 +14,7 @@ from conftest import cylinder
 @pytest.fixture(scope="module")
 def operator():
     sc = cylinder(domain={"radius": 1.0}, particles={"spacing": 0.05})
-    return assemble(scenes.build_particles(sc), "gaussian", 1.0)
+    return assemble(sc.build_particles(), "gaussian", 1.0)
 
 
 def reference_steps(op, th, w, src, dt, steps):
@@ -71,7 +70,7 @@ def test_lanczos_step_and_dot(operator):
 
 def test_csr_from_pairs_matches_scipy(operator):
     sc = cylinder(domain={"radius": 0.8}, particles={"spacing": 0.1})
-    parts = scenes.build_particles(sc)
+    parts = sc.build_particles()
     i, j, d = neighbour_pairs(parts.position, 0.3)
     c = np.exp(-d)
     vol = parts.volume

@@ -330,4 +330,5 @@ def test_bad_yaml_names_a_line_the_file_has(tmp_path, text, line):
 def test_schema_is_json_and_forbids_extra_keys():
     schema = json.loads(json.dumps(json_schema()))
     assert schema["$defs"]["Rod"]["additionalProperties"] is False
-    assert "moisture_diffusivity" not in schema["$defs"]["RodMaterial"]["properties"]
+    rod_material = schema["$defs"]["Rod"]["properties"]["material"]["$ref"].rsplit("/", 1)[-1]
+    assert "moisture_diffusivity" not in schema["$defs"][rod_material]["properties"]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from soilsph import exact, simulate
-from soilsph.simulate import _Progress
+from soilsph.run import _Progress
 
 from conftest import cylinder, rod
 

@@ -8,7 +8,8 @@ import pytest
 from soilsph import StabilityError, simulate, write
 from soilsph.engine.integrators import ExplicitEuler
 from soilsph.scenario import parse_scenario, shown
-from soilsph.simulate import Engine, InadmissibleMoistureWarning
+from soilsph.results import InadmissibleMoistureWarning
+from soilsph.run import Engine
 from soilsph.workflow import stability as catalogue
 
 CASES = catalogue.cases()

@@ -1,8 +1,6 @@
 """soilsph: SPH simulation of coupled heat and moisture transfer in unsaturated soil."""
 
 import importlib
-import sys
-import types
 
 __version__ = "0.1.0"
 
@@ -12,7 +10,7 @@ from . import threads  # noqa: E402,F401  (first: how idle threads wait is fixed
 # light, so the command line starts, and answers Ctrl-C, before numba and xarray load.
 _EXPORTS = {
     "load_scenario": "scenario", "parse_scenario": "scenario", "ScenarioError": "scenario",
-    "simulate": "simulate", "write": "io", "read": "io", "StabilityError": "errors",
+    "simulate": "run", "write": "io", "read": "io", "StabilityError": "errors",
 }
 
 __all__ = ["load_scenario", "parse_scenario", "simulate", "write", "read", "ScenarioError",
@@ -29,15 +27,3 @@ def __getattr__(name: str):
 
 def __dir__():
     return sorted(set(globals()) | set(_EXPORTS))
-
-
-class _Package(types.ModuleType):
-    def __setattr__(self, name, value):
-        # Importing the submodule soilsph.simulate binds it here under the name of the
-        # function it defines; soilsph.simulate stays the function.
-        if name == "simulate" and isinstance(value, types.ModuleType):
-            value = value.simulate
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

@@ -25,9 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .engine import geometry
 from .errors import TooLargeError
-from .engine.kernels import KERNELS
+from .engine.kernels import KERNELS, reach
 
 #: Patch radius in spacings: the rows' spectral radius settles within 1-4 % by then.
 PATCH_RADIUS = {1: 32.0, 2: 8.0}
@@ -67,7 +66,6 @@ LONGEST_RUN = 86400.0
 _DEFAULT_STEP = {"euler": 0.5, "trbdf2": 50.0, "rkl2": 100.0}  # explicit limits
 _RKL2_STEPS_PER_OUTPUT = 16  # integrators.RKL2.steps_per_output, mirrored: importing it loads numba
 _RKL2_SAFETY = 0.9
-_J0_FIRST_ZERO = 2.404825557695773
 
 
 @dataclass(frozen=True)
@@ -97,32 +95,15 @@ class Estimate:
 def support(scenario) -> float:
     """The kernel's reach, in spacings."""
     p = scenario.particles
-    return KERNELS[p.kernel].support * p.smoothing_ratio
-
-
-def particle_counts(scenario) -> tuple[float, float, float]:
-    """(domain particles, held particles, spacing used in m) from the domain's size alone."""
-    p, depth = scenario.particles, support(scenario)
-    if scenario.dimension == 1:
-        return 2.0 * scenario.domain.half_length / p.spacing + 1.0, 2.0 * (depth + 1.0), p.spacing
-    spacing, outer = p.spacing, depth + 1.0
-    if p.arrangement == "annular":  # geometry.annular rounds the spacing, then adds whole rings
-        rings = scenario.source.radius / spacing
-        spacing = scenario.source.radius / max(1, round(rings)) if rings < 1e15 else spacing
-        outer = math.ceil(depth) + 1.0
-    r = scenario.domain.radius / spacing
-    return math.pi * r * r, math.pi * outer * (2.0 * r + outer), spacing
+    return reach(p.kernel, p.smoothing_ratio, 1.0)
 
 
 def patch(scenario) -> tuple[float, float]:
     """(spectral radius of the operator times spacing^2, neighbours per particle) on a
     patch of the scenario's arrangement at unit spacing."""
-    p, reach = scenario.particles, support(scenario)
+    p, depth = scenario.particles, support(scenario)
     dim = scenario.dimension
-    if dim == 1:
-        parts = geometry.line(1.0, PATCH_RADIUS[1], reach, 1.0, "centre")
-    else:
-        parts = geometry.PLANE_ARRANGEMENTS[p.arrangement](1.0, PATCH_RADIUS[2], reach, 1.0, "centre")
+    parts = scenario.patch(1.0, PATCH_RADIUS[dim], depth)
     n, pos = parts.n_inner, parts.position
     dist = np.sqrt(np.sum((pos[:n, None, :] - pos[None, :, :]) ** 2, axis=-1))
     coupling = 2.0 * KERNELS[p.kernel].minus_gradient_over_r(dist, p.smoothing_ratio, dim) * parts.volume
@@ -132,13 +113,6 @@ def patch(scenario) -> tuple[float, float]:
     symmetric = laplacian * root[:, None] / root[None, :]  # M^(1/2) L M^(-1/2)
     rho = -np.linalg.eigvalsh(0.5 * (symmetric + symmetric.T))[0]
     return float(rho), float(np.count_nonzero(coupling, axis=1).mean())
-
-
-def _slowest_rate(scenario, spacing: float) -> float:
-    """Lowest eigenvalue of -Laplacian on the domain held at its edge, 1/m^2."""
-    if scenario.dimension == 1:
-        return (math.pi / (2.0 * scenario.domain.half_length + spacing)) ** 2
-    return (_J0_FIRST_ZERO / (scenario.domain.radius + 0.5 * spacing)) ** 2
 
 
 def _segments(outputs, step: float) -> tuple[np.ndarray, np.ndarray]:
@@ -153,7 +127,7 @@ def estimate(scenario) -> Estimate:
     """The cost of running ``scenario``, from the scenario alone (nothing of its size is
     allocated)."""
     t, has_moisture = scenario.time, scenario.has_moisture
-    inner, held, spacing = particle_counts(scenario)
+    inner, held, spacing = scenario.particle_counts(support(scenario))
     rho_unit, neighbours = patch(scenario)
     rho_l = rho_unit / spacing / spacing  # not / spacing**2, which can round to 0
     m = scenario.material
@@ -163,7 +137,7 @@ def estimate(scenario) -> Estimate:
     name = t.integrator
     if name == "krylov":
         growth = KRYLOV_GROWTH * math.sqrt(rho_l * diffusivity * t.outputs[-1]) + 32.0
-        settled = KRYLOV_SETTLED * math.sqrt(rho_l / _slowest_rate(scenario, spacing))
+        settled = KRYLOV_SETTLED * math.sqrt(rho_l / scenario.slowest_rate(spacing))
         step, steps = None, min(growth, settled, inner)
         applications = 2.0 * steps  # two passes over the basis
     else:

@@ -28,7 +28,7 @@ def _run(args) -> int:
 
     from .io import write
     from .scenario import load_scenario
-    from .simulate import simulate
+    from .run import simulate
 
     scenario = load_scenario(args.scenario, args.set)
     out = Path(_run_output(args))
@@ -47,7 +47,7 @@ def _run(args) -> int:
 def _particles(args) -> int:
     from .io import write
     from .scenario import load_scenario
-    from .simulate import particle_dataset
+    from .results import particle_dataset
 
     write(particle_dataset(load_scenario(args.scenario, args.set)), args.output)
     return 0
@@ -87,7 +87,7 @@ def _validate(args) -> int:
         print(f"{args.scenario}: valid {sc.scene} scenario; estimate: {est.summary()}; "
               f"run would refuse it without --allow-large: {refused}")
         return 0
-    from .simulate import Engine
+    from .run import Engine
 
     # The stability limit comes from the assembled operator, so validate builds it (as
     # run does, before any step) to refuse what run would refuse.

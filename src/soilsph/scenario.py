@@ -1,7 +1,9 @@
-"""Scenario files: the validated, frozen description of one simulation.
+"""Scenario files: reading one, validating it into a scene, and saying in one line what
+is wrong with it.
 
-These models are the single home of every physical and numerical parameter.
-Their keys are the public interface of the YAML files under ``config/``.
+The scenes' models (``soilsph.scenes``) and the shared parameter types
+(``soilsph.parameters``) are the single home of every physical and numerical
+parameter; their keys are the public interface of the YAML files under ``config/``.
 """
 
 from __future__ import annotations
@@ -9,259 +11,21 @@ from __future__ import annotations
 import codecs
 import copy
 import json
-import math
 import re
 from pathlib import Path
-from typing import Annotated, ClassVar, Literal, Union
 
 import yaml
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
+from pydantic import TypeAdapter, ValidationError
 
-KernelName = Literal["gaussian", "wendland_c2", "cubic_spline"]
-IntegratorName = Literal["euler", "trbdf2", "rkl2", "krylov"]
-OperatorName = Literal["brookshaw", "corrected"]
-PrecisionName = Literal["float64", "float32"]
-
-#: A source narrower than this many spacings is not resolved by the particles.
-MIN_SPACINGS_PER_SOURCE = 2.0
-
-# Physical ranges in SI units, wide enough for any soil, any laboratory column and the
-# paper's dimensionless rod.  Beyond them a number is a slip of units or of typing, and
-# within them every quantity the engine derives (h^2, lambda / h^2, phi t, end / step)
-# stays a normal float, far from overflow and from subnormals.
-LENGTH = (1e-6, 1e6)  # m
-DIFFUSIVITY = (1e-15, 1e3)  # m^2/s
-THERMAL_MOISTURE_DIFFUSIVITY = (1e-20, 1e3)  # m^2/(s K); zero is allowed too
-STRENGTH = (1e-15, 1e6)  # K/s; zero is allowed too
-DURATION = (1e-9, 1e12)  # s: a nanosecond to 30,000 years
-TEMPERATURE = (-273.15, 1e4)  # degC: above absolute zero, far above any soil mineral's melting point
-
-#: The operator stores each neighbour's column as uint32.
-MAX_PARTICLES = 2**32
-#: A billion explicit steps of the smallest scene are hours; more is a slip in time.step
-#: or time.end, not a run anyone waits for.
-MAX_STEPS = 1e9
-
-
-from .labels import shown  # noqa: E402  (messages print numbers the one way)
+from .labels import shown  # noqa: F401  (re-exported: messages print numbers the one way)
+from .parameters import FieldProblem
+from .scenes import SCENES, Scenario, Scene
 
 
 class ScenarioError(ValueError):
     """A scenario that cannot be run: bad file, bad YAML or an invalid field."""
 
 
-class FieldProblem(ValueError):
-    """A cross-field check's failure, reported at ``field`` (dotted, below the model that
-    raises it) rather than at the model."""
-
-    def __init__(self, field: str, message: str):
-        super().__init__(message)
-        self.field = field
-
-
-
-def _within_or_zero(low: float):
-    def check(x: float) -> float:
-        if 0.0 < x < low:
-            raise ValueError(f"a nonzero value must be at least {low:g} (got {shown(x)})")
-        return x
-
-    return AfterValidator(check)
-
-
-def quantity(bounds: tuple[float, float], zero: bool = False, open_low: bool = False):
-    """A float (int accepted, bool and text refused) within ``bounds``, the lower one
-    excluded with ``open_low``; with ``zero``, 0 is allowed too."""
-    low, high = bounds
-    if zero:
-        return Annotated[float, Field(strict=True, ge=0.0, le=high), _within_or_zero(low)]
-    return Annotated[float, Field(strict=True, le=high, **({"gt": low} if open_low else {"ge": low}))]
-
-
-Length = quantity(LENGTH)
-Diffusivity = quantity(DIFFUSIVITY)
-ThermalMoistureDiffusivity = quantity(THERMAL_MOISTURE_DIFFUSIVITY, zero=True)
-Strength = quantity(STRENGTH, zero=True)
-Duration = quantity(DURATION)
-Temperature = quantity(TEMPERATURE, open_low=True)
-Fraction = quantity((0.0, 1.0))
-SmoothingRatio = quantity((0.5, 4.0))
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
-
-class RodMaterial(_Model):
-    thermal_diffusivity: Diffusivity = Field(description="lambda, m^2/s")
-
-
-class CylinderMaterial(_Model):
-    thermal_diffusivity: Diffusivity = Field(description="lambda, m^2/s")
-    moisture_diffusivity: Diffusivity = Field(description="D_w, m^2/s")
-    thermal_moisture_diffusivity: ThermalMoistureDiffusivity = Field(description="D_T, m^2/(s K)")
-
-
-class RodInitial(_Model):
-    temperature: Temperature = Field(description="T0, degC")
-
-
-class CylinderInitial(RodInitial):
-    moisture: Fraction = Field(description="initial volumetric water content")
-
-
-SourceRule = Literal["volume_fraction", "centre"]
-_RULE_DOC = (
-    "volume_fraction: each particle gets phi times the share of its volume inside the source "
-    "(exact total heat input); centre: in or out by the particle's centre (the paper's rule)"
-)
-
-
-class RodSource(_Model):
-    half_width: Length = Field(description="a, m: the source fills -a < x < a")
-    strength: Strength = Field(description="phi, K/s")
-    rule: SourceRule = Field("volume_fraction", description=_RULE_DOC)
-
-
-class CylinderSource(_Model):
-    radius: Length = Field(description="R, m")
-    strength: Strength = Field(description="phi, K/s")
-    rule: SourceRule = Field("volume_fraction", description=_RULE_DOC)
-
-
-class RodDomain(_Model):
-    half_length: Length = Field(description="m; beyond +-half_length the line stays at T0")
-
-
-class CylinderDomain(_Model):
-    radius: Length = Field(description="m; beyond it the soil stays at its initial state")
-
-
-class _Particles(_Model):
-    spacing: Length = Field(description="particle spacing, m")
-    kernel: KernelName = "gaussian"
-    smoothing_ratio: SmoothingRatio = Field(1.0, description="h / spacing")
-    operator: OperatorName = Field(
-        "brookshaw",
-        description="brookshaw: the paper's equation (6); corrected: (6) renormalised per pair "
-        "so that it is exact for quadratic fields",
-    )
-    weight_precision: PrecisionName = Field(
-        "float64",
-        description="storage of the pair weights (computed in float64 either way): float32 "
-        "streams 28 % fewer bytes per step and moves results by a few 1e-8 relative",
-    )
-
-
-class LineParticles(_Particles):
-    arrangement: Literal["line"] = "line"
-
-
-class PlaneParticles(_Particles):
-    arrangement: Literal["rectangular", "staggered", "annular"] = "annular"
-
-
-class Time(_Model):
-    end: Duration = Field(description="s")
-    outputs: list[Duration] = Field(min_length=1, description="output times, s, increasing")
-    step: Duration | None = Field(
-        None, description="s; absent: the engine picks a stable one from the operator (krylov takes none)"
-    )
-    integrator: IntegratorName = "euler"
-
-    @model_validator(mode="after")
-    def _outputs_in_order(self) -> "Time":
-        outs = self.outputs
-        if any(b <= a for a, b in zip(outs, outs[1:])):
-            raise FieldProblem("outputs", "output times must be strictly increasing")
-        if outs[-1] > self.end:
-            raise FieldProblem("outputs", f"output time {shown(outs[-1])} s lies after time.end = {shown(self.end)} s")
-        if self.step is None:
-            return self
-        # A step that has no effect is refused like an unknown key: it would be recorded
-        # in the result as if it had been used.
-        if self.integrator == "krylov":
-            raise FieldProblem("step", "krylov is exact in time and takes no step: remove time.step, "
-                                       "or choose euler, trbdf2 or rkl2")
-        if self.end / self.step > MAX_STEPS:
-            raise FieldProblem("step", f"time.end / time.step = {shown(self.end / self.step)} steps, more than "
-                                       f"{MAX_STEPS:.0e}: the step must be at least "
-                                       f"{shown(self.end / MAX_STEPS, 'up')} s")
-        return self
-
-
-class _Scene(_Model):
-    time: Time
-
-    def to_json(self) -> str:
-        return self.model_dump_json()
-
-    dimension: ClassVar[int]
-    has_moisture: ClassVar[bool]
-
-    def _check_resolved(self, width: float, what: str) -> None:
-        spacing = self.particles.spacing
-        if width < MIN_SPACINGS_PER_SOURCE * spacing:
-            raise FieldProblem(
-                "particles.spacing",
-                f"the source ({what} = {shown(width)} m) is not resolved by particles.spacing = "
-                f"{shown(spacing)} m: the spacing must be at most {shown(width / MIN_SPACINGS_PER_SOURCE, 'down')} m",
-            )
-
-    def _check_particle_count(self, count: float, domain: str) -> None:
-        if count > MAX_PARTICLES:
-            raise FieldProblem(
-                "particles.spacing",
-                f"particles.spacing = {shown(self.particles.spacing)} m fills {domain} with about "
-                f"{shown(count)} particles, more than the operator can index ({MAX_PARTICLES:.3g})",
-            )
-
-
-class Rod(_Scene):
-    """Paper section 3.3: a heated stretch of an unbounded line, temperature only."""
-
-    scene: Literal["rod"]
-    material: RodMaterial
-    initial: RodInitial
-    source: RodSource
-    domain: RodDomain
-    particles: LineParticles
-
-    dimension: ClassVar[int] = 1
-    has_moisture: ClassVar[bool] = False
-
-    @model_validator(mode="after")
-    def _cross_checks(self) -> "Rod":
-        if self.source.half_width >= self.domain.half_length:
-            raise FieldProblem("source.half_width", "must be smaller than domain.half_length")
-        self._check_resolved(2 * self.source.half_width, "width 2 * half_width")
-        self._check_particle_count(2 * self.domain.half_length / self.particles.spacing, "the line")
-        return self
-
-
-class Cylinder(_Scene):
-    """Paper section 4: a cylindrical heat source in unsaturated soil, heat and moisture."""
-
-    scene: Literal["cylinder"]
-    material: CylinderMaterial
-    initial: CylinderInitial
-    source: CylinderSource
-    domain: CylinderDomain
-    particles: PlaneParticles
-
-    dimension: ClassVar[int] = 2
-    has_moisture: ClassVar[bool] = True
-
-    @model_validator(mode="after")
-    def _cross_checks(self) -> "Cylinder":
-        if self.source.radius >= self.domain.radius:
-            raise FieldProblem("source.radius", "must be smaller than domain.radius")
-        self._check_resolved(2 * self.source.radius, "diameter 2 * radius")
-        self._check_particle_count(math.pi * (self.domain.radius / self.particles.spacing) ** 2, "the disk")
-        return self
-
-
-Scenario = Annotated[Union[Rod, Cylinder], Field(discriminator="scene")]
 _ADAPTER: TypeAdapter = TypeAdapter(Scenario)
 
 
@@ -296,7 +60,7 @@ def _one_line(err: ValidationError) -> str:
     first = errors[0]
     loc = [str(p) for p in first["loc"]]
     scene = None
-    if loc and loc[0] in ("rod", "cylinder"):
+    if loc and loc[0] in SCENES:
         scene = loc.pop(0)  # the discriminator tag is not a field the user wrote
     problem = first.get("ctx", {}).get("error")
     if isinstance(problem, FieldProblem):
@@ -315,7 +79,7 @@ def _one_line(err: ValidationError) -> str:
     return f"{where}: {msg}" + (f" (and {more} more problem{'s' * (more > 1)})" if more else "")
 
 
-def parse_scenario(data: object) -> Rod | Cylinder:
+def parse_scenario(data: object) -> Scene:
     """Validate a mapping (e.g. parsed YAML) into a scenario; ScenarioError on failure."""
     try:
         return _ADAPTER.validate_python(data)
@@ -512,7 +276,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     return out
 
 
-def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Rod | Cylinder:
+def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scene:
     """Read and validate one scenario YAML file, with optional ``section.key=value`` overrides."""
     data = read_yaml(path)
     if overrides:
@@ -534,7 +298,7 @@ def _unique_keys(pairs: list[tuple[str, object]]) -> dict:
     return out
 
 
-def scenario_from_json(text: str) -> Rod | Cylinder:
+def scenario_from_json(text: str) -> Scene:
     """Rebuild a scenario from the JSON stored in a result file's attributes."""
     try:
         data = json.loads(text, object_pairs_hook=_unique_keys)

@@ -99,3 +99,8 @@ WENDLAND_C2 = _Wendland(
 )
 
 KERNELS: dict[str, Kernel] = {k.name: k for k in (GAUSSIAN, WENDLAND_C2, CUBIC_SPLINE)}
+
+
+def reach(kernel: str, smoothing_ratio: float, spacing: float) -> float:
+    """Distance within which two particles interact: the kernel's support times h, m."""
+    return KERNELS[kernel].support * smoothing_ratio * spacing

@@ -16,7 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from . import loops
+from . import kernels, loops
 from .geometry import Particles
 from .kernels import KERNELS
 
@@ -79,8 +79,8 @@ def neighbour_pairs(position: np.ndarray, reach: float) -> tuple[np.ndarray, np.
 
 
 def reach(particles: Particles, kernel: str, smoothing_ratio: float) -> float:
-    """Distance within which two particles interact: the kernel's support times h, m."""
-    return KERNELS[kernel].support * smoothing_ratio * particles.spacing
+    """Distance within which two of ``particles`` interact, m."""
+    return kernels.reach(kernel, smoothing_ratio, particles.spacing)
 
 
 def assemble(particles: Particles, kernel: str, smoothing_ratio: float, corrected: bool = False,

@@ -15,7 +15,7 @@ import numpy as np
 from scipy.linalg import eigh_tridiagonal
 
 from . import loops
-from ..errors import StabilityError, StepRefused  # noqa: F401  (the integrators and simulate import them from here)
+from ..errors import StabilityError, StepRefused  # noqa: F401  (the integrators and the driver import them from here)
 from .operator import Operator
 from ..schedule import Schedule
 

@@ -3,7 +3,7 @@
 Each function takes the NetCDF paths it reads and ``output`` (a .png path; a .pdf is
 written beside it).  The exact solution at the particles is read from the file
 (``temperature_exact``, ``moisture_exact``); dense exact curves come from ``soilsph.exact``
-through ``soilsph.scenes``.  Legends sit outside the axes, so they never cover data.
+through the scene (``soilsph.scenes``).  Legends sit outside the axes, so they never cover data.
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import PatchCollection  # noqa: E402
 from matplotlib.patches import Circle, Rectangle, Wedge  # noqa: E402
 
-from .. import scenes  # noqa: E402
 from ..files import replacing  # noqa: E402
 from ..io import read  # noqa: E402
 from ..labels import format_time, time_unit  # noqa: E402
@@ -107,9 +106,10 @@ def rod(run_nc, output) -> None:
     x = ds.x.values
     order = np.argsort(x)
     x = x[order]
-    show = np.abs(x) <= 1.5
+    extent = sc.figure_half_width
+    show = np.abs(x) <= extent
     m, s = sc.material, sc.source
-    dense = np.linspace(-1.5, 1.5, 601)
+    dense = np.linspace(-extent, extent, 601)
     unit = time_unit(ds.time.values)
     with plt.style.context(STYLE):
         fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.0, 6.4), sharex=True, height_ratios=[2, 1])
@@ -117,7 +117,7 @@ def rod(run_nc, output) -> None:
         for k, t in enumerate(ds.time.values):
             sph = ds.temperature.values[k, order]
             err = float(ds.temperature_error_l2.values[k])
-            line, = top.plot(dense, scenes.exact_solution(sc, dense, t)[0] + sc.initial.temperature, "-")
+            line, = top.plot(dense, sc.exact_solution(dense, t) + sc.initial.temperature, "-")
             top.plot(x[show][::step], sph[show][::step], "o", mfc="none", color=line.get_color(),
                      label=f"t = {format_time(t, unit)}  (relative L2 error {err:.1e})")
             bottom.plot(x[show], (sph - ds.temperature_exact.values[k, order])[show], "-", color=line.get_color())
@@ -156,7 +156,7 @@ def radial_means(ds, name) -> tuple[np.ndarray, np.ndarray]:
 
 def _exact_cylinder(sc, ds, r, t):
     """Exact temperature (°C) and water content at radii ``r`` (m): the dense curves."""
-    theta, w = scenes.exact_solution(sc, r, t, float(ds.attrs["exact_boundary_radius"]))
+    theta, w = sc.exact_solution(r, t, float(ds.attrs["exact_boundary_radius"]))
     return theta + sc.initial.temperature, w + sc.initial.moisture
 
 
@@ -345,7 +345,7 @@ def work_precision(gathered_nc, output) -> None:
             _sparse_log_labels(ax)
         for k, ratio in enumerate(ds.spacing_ratio.values):
             axes[0][0].plot([], [], _MARKERS[k % len(_MARKERS)], color="k", mfc="none",
-                            label=f"spacing {_width(sc)}/{ratio}")
+                            label=f"spacing {sc.source_symbol}/{ratio}")
         _shared_legend(fig, *axes[0][0].get_legend_handles_labels(), len(fields))
         fig.suptitle(f"Error against run time: {sc.scene} sweep", fontsize=11)
         _save(fig, output)
@@ -357,7 +357,7 @@ def convergence(gathered_nc, output) -> None:
 
     ds = read(gathered_nc)
     sc = scenario_from_json(ds.attrs["base_scenario"])
-    width = sc.source.radius if sc.scene == "cylinder" else sc.source.half_width
+    width = sc.source_width
     ratios = ds.spacing_ratio.values
     spacing = width / ratios.astype(float)
     fields = _atlas_fields(ds)
@@ -379,7 +379,7 @@ def convergence(gathered_nc, output) -> None:
             _error_axes(ax, ds, field, "particle spacing (m)")
             # Ticks at the swept spacings only: log axes spanning less than a decade
             # otherwise label minor ticks, and the labels collide.
-            ax.set_xticks(spacing, [f"{h:.3g}\n{_width(sc)}/{ratio}" for h, ratio in zip(spacing, ratios)])
+            ax.set_xticks(spacing, [f"{h:.3g}\n{sc.source_symbol}/{ratio}" for h, ratio in zip(spacing, ratios)])
             ax.xaxis.set_minor_locator(matplotlib.ticker.NullLocator())
             ax.invert_xaxis()
         handles, labels = axes[0][0].get_legend_handles_labels()
@@ -411,10 +411,6 @@ def error_profiles(*run_ncs, output) -> None:
         ax.set_title(f"Pointwise temperature error at t = {format_time(t)}, spacing {ds.attrs['spacing_used']:.3g} m")
         _legend_right(ax)
         _save(fig, output)
-
-
-def _width(sc):
-    return "R" if sc.scene == "cylinder" else "a"
 
 
 FIGURES = {

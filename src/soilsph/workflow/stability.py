@@ -12,27 +12,36 @@ import sys
 import time
 import warnings
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from .. import exact, scenes, threads
+from .. import exact, threads
 from ..engine.system import StabilityError
-from ..scenario import Cylinder, ScenarioError, parse_scenario
-from ..simulate import Engine, simulate
+from ..results import relative_errors
+from ..run import Engine, simulate
+from ..scenario import ScenarioError, parse_scenario, read_yaml
+from ..scenes import Cylinder
 
 DAY = 86400.0
 
 
-def _base(**changes) -> dict:
-    """A small cylinder (R/10, 2.5 m disk, two days) with the paper's material."""
+#: The scene whose material, initial state and source every case starts from: the
+#: paper's cylinder, as the pipeline poses it (paths are relative to the pipeline's folder).
+SCENE = Path("config/scenes/cylinder.yaml")
+
+
+def _base(scene: Path = SCENE, **changes) -> dict:
+    """The ``scene`` file's material, initial state and source on a small problem (R/10
+    annular, a 2.5 m disk, two days of explicit Euler), with ``changes`` merged in."""
+    paper = read_yaml(scene)
     d = {
         "scene": "cylinder",
-        "material": {"thermal_diffusivity": 1e-6, "moisture_diffusivity": 1.5e-6,
-                     "thermal_moisture_diffusivity": 1e-8},
-        "initial": {"temperature": 20.0, "moisture": 0.25},
-        "source": {"radius": 0.5, "strength": 2e-4},
+        "material": paper["material"],
+        "initial": paper["initial"],
+        "source": paper["source"],
         "domain": {"radius": 2.5},
         "particles": {"arrangement": "annular", "spacing": 0.05, "kernel": "gaussian", "smoothing_ratio": 1.0},
         "time": {"end": 2 * DAY, "outputs": [DAY, 2 * DAY], "integrator": "euler"},
@@ -85,11 +94,11 @@ def _linear_in_strength(ds, sc):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # phi = 1e3 drives w far outside [0, 1], as expected
         small = simulate(parse_scenario({**sc.model_dump(), "source": {**sc.source.model_dump(), "strength": 1.0}}))
-    ratio = sc.source.strength
-    dev_t = np.abs((ds.temperature.values - 20.0) / ratio - (small.temperature.values - 20.0)).max()
-    dev_w = np.abs((ds.moisture.values - 0.25) / ratio - (small.moisture.values - 0.25)).max()
-    scale = np.abs(small.temperature.values - 20.0).max()
-    rel = float(max(dev_t / scale, dev_w / np.abs(small.moisture.values - 0.25).max()))
+    ratio, t0, w0 = sc.source.strength, sc.initial.temperature, sc.initial.moisture
+    dev_t = np.abs((ds.temperature.values - t0) / ratio - (small.temperature.values - t0)).max()
+    dev_w = np.abs((ds.moisture.values - w0) / ratio - (small.moisture.values - w0)).max()
+    scale = np.abs(small.temperature.values - t0).max()
+    rel = float(max(dev_t / scale, dev_w / np.abs(small.moisture.values - w0).max()))
     # The error column is against the exact solution; linearity is what is checked.
     error = max(float(ds.temperature_error_l2.max()), float(ds.moisture_error_l2.max()))
     return rel < 1e-12, error, f"relative deviation from linear scaling {rel:.1e}"
@@ -105,7 +114,7 @@ def _memory_per_particle(ds, sc):
 
 def _steady_state(ds, sc):
     m, s = sc.material, sc.source
-    b = sc.domain.radius + 0.5 * float(ds.attrs["spacing_used"])
+    b = float(ds.attrs["exact_boundary_radius"])
     r = ds.r.values
     theta = exact.steady_temperature_rise(r, thermal_diffusivity=m.thermal_diffusivity, radius=s.radius,
                                           strength=s.strength, boundary_radius=b)
@@ -114,8 +123,8 @@ def _steady_state(ds, sc):
                                      thermal_moisture_diffusivity=m.thermal_moisture_diffusivity,
                                      radius=s.radius, strength=s.strength, boundary_radius=b)
     v = ds.volume.values
-    e_t, _ = scenes.relative_errors(ds.temperature.values[-1] - 20.0, theta, v)
-    e_w, _ = scenes.relative_errors(ds.moisture.values[-1] - 0.25, w, v)
+    e_t, _ = relative_errors(ds.temperature.values[-1] - sc.initial.temperature, theta, v)
+    e_w, _ = relative_errors(ds.moisture.values[-1] - sc.initial.moisture, w, v)
     return e_t < 1e-2 and e_w < 1e-2, max(e_t, e_w), f"against the steady state: theta {e_t:.2e}, w {e_w:.2e}"
 
 
@@ -124,7 +133,8 @@ def _steady_state(ds, sc):
 ACCURATE = _error_vs_exact(1e-2, 2e-2)
 
 
-def cases() -> list[Case]:
+def cases(scene: Path = SCENE) -> list[Case]:
+    base = partial(_base, scene)
     stiff_fast = {"moisture_diffusivity": 1e-3, "thermal_moisture_diffusivity": 1e-8}
     stiff_slow = {"moisture_diffusivity": 1e-9, "thermal_moisture_diffusivity": 1e-8}
     out = []
@@ -135,30 +145,30 @@ def cases() -> list[Case]:
             step = None if integ == "krylov" else factor
             label = "exact in time" if step is None else f"step {factor:g} x explicit limit"
             out.append(Case(1, f"D_w/lambda = {ratio}, {integ}, {label}",
-                            _base(material=mat, time={"integrator": integ}), "runs", ACCURATE, step))
+                            base(material=mat, time={"integrator": integ}), "runs", ACCURATE, step))
         out.append(Case(1, f"D_w/lambda = {ratio}, euler, step {factor:g} x explicit limit",
-                        _base(material=mat), "refused", None, factor))
-    out.append(Case(2, "lambda = D_w exactly (krylov)", _base(material={"moisture_diffusivity": 1e-6},
+                        base(material=mat), "refused", None, factor))
+    out.append(Case(2, "lambda = D_w exactly (krylov)", base(material={"moisture_diffusivity": 1e-6},
                                                            time={"integrator": "krylov"}), "runs", ACCURATE))
     for integ in ("euler", "trbdf2", "rkl2", "krylov"):
-        out.append(Case(3, f"D_T = 0 ({integ})", _base(material={"thermal_moisture_diffusivity": 0.0},
+        out.append(Case(3, f"D_T = 0 ({integ})", base(material={"thermal_moisture_diffusivity": 0.0},
                                                          time={"integrator": integ}), "runs", _moisture_unchanged))
-        out.append(Case(3, f"phi = 0 ({integ})", _base(source={"strength": 0.0}, time={"integrator": integ}),
+        out.append(Case(3, f"phi = 0 ({integ})", base(source={"strength": 0.0}, time={"integrator": integ}),
                         "runs", _nothing_changes))
-    out.append(Case(4, "phi = 1e3 K/s: linear in phi", _base(source={"strength": 1e3}), "runs", _linear_in_strength))
+    out.append(Case(4, "phi = 1e3 K/s: linear in phi", base(source={"strength": 1e3}), "runs", _linear_in_strength))
     out.append(Case(5, "to steady state in the held disk (krylov, 3000 days)",
-                    _base(time={"end": 3000 * DAY, "outputs": [300 * DAY, 3000 * DAY], "integrator": "krylov"}),
+                    base(time={"end": 3000 * DAY, "outputs": [300 * DAY, 3000 * DAY], "integrator": "krylov"}),
                     "runs", _steady_state))
-    out.append(Case(6, "euler, step exactly at the explicit limit", _base(), "runs", ACCURATE, 1.0))
-    out.append(Case(6, "euler, step 1 % above the explicit limit", _base(), "refused", None, 1.01))
+    out.append(Case(6, "euler, step exactly at the explicit limit", base(), "runs", ACCURATE, 1.0))
+    out.append(Case(6, "euler, step 1 % above the explicit limit", base(), "refused", None, 1.01))
     for integ in ("trbdf2", "rkl2"):
-        out.append(Case(6, f"{integ}, step 1 % above the explicit limit", _base(time={"integrator": integ}),
+        out.append(Case(6, f"{integ}, step 1 % above the explicit limit", base(time={"integrator": integ}),
                         "runs", ACCURATE, 1.01))
-    out.append(Case(7, "source narrower than two spacings", _base(particles={"spacing": 0.6}, domain={"radius": 5.0}),
+    out.append(Case(7, "source narrower than two spacings", base(particles={"spacing": 0.6}, domain={"radius": 5.0}),
                     "refused"))
     # 1e6 particles: R/10 on a 28.2 m disk, two days, exact in time.
     out.append(Case(8, "a million particles (krylov, 2 days)",
-                    _base(domain={"radius": 28.2}, time={"integrator": "krylov"}), "runs",
+                    base(domain={"radius": 28.2}, time={"integrator": "krylov"}), "runs",
                     _memory_per_particle, heavy=True))
     return out
 
@@ -220,14 +230,20 @@ def main(argv=None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m soilsph.workflow.stability", description=__doc__.splitlines()[0])
     parser.add_argument("output", nargs="?", help="Markdown report to write (default: print it)")
+    parser.add_argument("--scene", type=Path, default=SCENE,
+                        help=f"the scene file the cases start from (default {SCENE})")
     parser.add_argument("--threads", metavar="N", help="threads for the engine's loops (see soilsph run --threads)")
     args = parser.parse_args(argv)
     try:
         threads.requested(args.threads)  # a bad count is refused before the first case
     except threads.ThreadsError as err:
         parser.error(str(err))
+    try:
+        catalogue = cases(args.scene)
+    except ScenarioError as err:
+        parser.error(str(err))
     outcomes = []
-    for c in cases():
+    for c in catalogue:
         outcomes.append(run_case(c, args.threads))
         print(f"case {c.number}: {c.title}: {outcomes[-1].outcome}", file=sys.stderr, flush=True)
     text = report(outcomes)

@@ -66,7 +66,7 @@ def parse_point(sweep: dict, name: str) -> dict:
 def overrides(scene_path, sweep: dict, point: dict) -> list[str]:
     """The ``section.key=value`` overrides that turn the base scene into this point."""
     base = load_scenario(scene_path)
-    width = base.source.radius if base.scene == "cylinder" else base.source.half_width
+    width = base.source_width
     # JSON is YAML: numbers, lists, strings and null all survive the round trip.
     sets = [f"{k}={json.dumps(v)}" for k, v in sweep.get("fixed", {}).items()]
     for name, value in point.items():
@@ -86,7 +86,7 @@ def point_scenario(scene_path, sweep: dict, point: dict):
 def run_point(scene_path, sweep: dict, point: dict, output, threads: int | None = None) -> None:
     """Run one sweep point and write its full result (all particles) to ``output``."""
     from ..io import write
-    from ..simulate import simulate
+    from ..run import simulate
 
     ds = simulate(point_scenario(scene_path, sweep, point), threads_requested=threads)
     ds.attrs["sweep_point"] = point_name(point)

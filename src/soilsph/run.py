@@ -1,37 +1,30 @@
-"""From a validated scenario to a labelled xarray.Dataset: the engine's driver.
-
-scenario -> particles -> operator -> integrator -> Dataset.  It writes no files.
+"""The engine's driver: a scene's particles, operator and system built once (``Engine``),
+then the integrator run over its output times (``simulate``), with a guard and a
+progress bar.  It writes no files; ``soilsph.results`` labels what it returns.
 """
 
 from __future__ import annotations
 
 import time as _time
-import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
 
-from . import __version__, scenes, threads
+from . import results, threads
 from .engine import loops
 from .engine.geometry import Particles
 from .engine.integrators import INTEGRATORS, Integrator, State
 from .engine.operator import Operator, assemble
 from .engine.system import LinearSystem, StabilityError
-from .labels import format_count, format_time
-from .scenario import Cylinder, Rod
-from .variables import attrs, dims
+from .scenes import Scene
 
 
-class InadmissibleMoistureWarning(UserWarning):
-    """The volumetric water content left [0, 1]: the linear model is outside its physics."""
-
-
-def build_system(scenario: Rod | Cylinder, particles: Particles, op: Operator) -> LinearSystem:
+def build_system(scenario: Scene, particles: Particles, op: Operator) -> LinearSystem:
     """The scenario's equations (9)-(10) on ``op``: its diffusivities and each particle's
     share of the source."""
     m = scenario.material
-    source = scenario.source.strength * particles.source_fraction
+    source = scenario.source_term(particles)
     if scenario.has_moisture:
         return LinearSystem(op, m.thermal_diffusivity, source, m.moisture_diffusivity,
                             m.thermal_moisture_diffusivity)
@@ -42,7 +35,7 @@ def build_system(scenario: Rod | Cylinder, particles: Particles, op: Operator) -
 class Engine:
     """Everything built once for a scenario: fixed particles, their operator and system."""
 
-    scenario: Rod | Cylinder
+    scenario: Scene
     particles: Particles
     operator: Operator
     system: LinearSystem
@@ -50,11 +43,11 @@ class Engine:
     threads: int  # what the parallel loops run on (see soilsph.threads)
 
     @classmethod
-    def build(cls, scenario: Rod | Cylinder, threads_requested: int | None = None) -> "Engine":
+    def build(cls, scenario: Scene, threads_requested: int | None = None) -> "Engine":
         """``threads_requested``: None follows the environment (``threads.requested``)."""
         count = threads.requested(threads_requested)
         start = _time.perf_counter()
-        particles = scenes.build_particles(scenario)
+        particles = scenario.build_particles()
         p = scenario.particles
         op = assemble(particles, p.kernel, p.smoothing_ratio, corrected=p.operator == "corrected",
                       precision=p.weight_precision)
@@ -146,7 +139,7 @@ class _Progress:
             self.bar.close()
 
 
-def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | None = None,
+def simulate(scenario: Scene, progress: bool = False, engine: Engine | None = None,
              threads_requested: int | None = None) -> xr.Dataset:
     """Run ``scenario`` and return its results as a labelled Dataset (see README: outputs).
 
@@ -158,7 +151,7 @@ def simulate(scenario: Rod | Cylinder, progress: bool = False, engine: Engine | 
         return _simulate(scenario, progress, engine)
 
 
-def _simulate(scenario: Rod | Cylinder, progress: bool, engine: Engine) -> xr.Dataset:
+def _simulate(scenario: Scene, progress: bool, engine: Engine) -> xr.Dataset:
     integrator = engine.integrator()  # refuses an unstable step before any work
     n = engine.particles.n_inner
     _warm_up(engine)
@@ -182,105 +175,4 @@ def _simulate(scenario: Rod | Cylinder, progress: bool, engine: Engine) -> xr.Da
     finally:
         if bar is not None:
             bar.close()
-    return _dataset(engine, integrator, theta_out, w_out, solve)
-
-
-def _particle_coords(parts: Particles) -> dict:
-    n = parts.n_inner
-    pos = parts.position[:n]
-    coords = {"x": ("particle", pos[:, 0], attrs("x")), "r": ("particle", parts.radius[:n], attrs("r"))}
-    if parts.dim == 2:
-        coords["y"] = ("particle", pos[:, 1], attrs("y"))
-    return coords
-
-
-def _particle_vars(parts: Particles) -> dict:
-    n = parts.n_inner
-    return {
-        "volume": (dims("volume"), parts.volume[:n], attrs("volume" if parts.dim == 2 else "volume_line")),
-        "source_fraction": (dims("source_fraction"), parts.source_fraction, attrs("source_fraction")),
-    }
-
-
-def _provenance(sc: Rod | Cylinder) -> dict:
-    return {
-        "Conventions": "CF-1.8",
-        "source": f"soilsph {__version__}",
-        "software_version": __version__,
-        "scenario": sc.to_json(),
-    }
-
-
-def particle_dataset(scenario: Rod | Cylinder) -> xr.Dataset:
-    """The domain's particles alone (positions, volumes, source shares): no run."""
-    parts = scenes.build_particles(scenario)
-    ds = xr.Dataset(data_vars=_particle_vars(parts), coords=_particle_coords(parts))
-    ds.attrs = {**_provenance(scenario), "title": f"soilsph {scenario.particles.arrangement} arrangement",
-                "spacing_used": float(parts.spacing), "particles": int(parts.n_inner)}
-    return ds
-
-
-def _dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) -> xr.Dataset:
-    sc, parts = engine.scenario, engine.particles
-    n = parts.n_inner
-    times = np.asarray(sc.time.outputs, dtype=float)
-    coords = {"time": ("time", times, attrs("time")), **_particle_coords(parts)}
-    data = {
-        "temperature": (dims("temperature"), sc.initial.temperature + theta, attrs("temperature")),
-        **_particle_vars(parts),
-    }
-    if w is not None:
-        moisture = sc.initial.moisture + w
-        data["moisture"] = (dims("moisture"), moisture, attrs("moisture"))
-        outside = (moisture < 0.0) | (moisture > 1.0)
-        data["moisture_inadmissible"] = (dims("moisture_inadmissible"), outside.astype(np.int8),
-                                         attrs("moisture_inadmissible"))
-        if outside.any():
-            k = int(np.argmax(outside.any(axis=1)))
-            warnings.warn(
-                f"volumetric water content leaves [0, 1] at t = {format_time(times[k])} ({times[k]:.6g} s) on "
-                f"{format_count(outside[k].sum())} particles (range {moisture[k].min():.4g} to {moisture[k].max():.4g}); "
-                "recorded in 'moisture_inadmissible'",
-                InadmissibleMoistureWarning, stacklevel=3)
-
-    # The exact fields are stored beside the numerical ones, so a reader compares without
-    # recomputing them; the errors are taken over the scene's error region.
-    exact = [scenes.exact_fields(sc, parts, t) for t in times]
-    changes = {"temperature": (theta, np.array([e[0] for e in exact]), sc.initial.temperature)}
-    if w is not None:
-        changes["moisture"] = (w, np.array([e[1] for e in exact]), sc.initial.moisture)
-    region = scenes.error_region(sc, parts)
-    vol = parts.volume[:n][region]
-    where = ("|x| <= %g m" % (scenes.ROD_ERROR_HALF_WIDTHS * sc.source.half_width) if sc.dimension == 1
-             else "r <= %g m" % (scenes.CYLINDER_ERROR_RADII * sc.source.radius))
-    for field, (numeric, exact_change, initial) in changes.items():
-        data[f"{field}_exact"] = (dims(f"{field}_exact"), initial + exact_change, attrs(f"{field}_exact"))
-        errors = np.array([scenes.relative_errors(numeric[k][region], exact_change[k][region], vol)
-                           for k in range(len(times))])
-        for column, norm in enumerate(("l2", "max")):
-            name = f"{field}_error_{norm}"
-            data[name] = (dims(name), errors[:, column], attrs(name, region=where))
-    ds = xr.Dataset(data_vars=data, coords=coords)
-    ds.attrs = {
-        **_provenance(sc),
-        "title": f"soilsph {sc.scene} scene",
-        "integrator": integrator.name,
-        "time_step": float(integrator.step),
-        "explicit_step_limit": float(engine.system.explicit_step_limit()),
-        "spectral_radius": float(engine.system.spectral_radius()),
-        "steps": int(integrator.steps),
-        "operator_applications": int(integrator.operator_applications),
-        "linear_solves": int(integrator.linear_solves),
-        "particles": int(n),
-        "held_particles": int(parts.position.shape[0] - n),
-        "spacing_used": float(parts.spacing),
-        "neighbour_entries": int(engine.operator.nnz),
-        "threads": int(engine.threads),
-        "setup_wall_time": float(engine.setup_wall_time),
-        "solve_wall_time": float(solve_wall_time),
-        "error_region": where,
-        "history": f"soilsph {__version__}: simulate({sc.scene})",
-    }
-    if sc.dimension == 2:
-        ds.attrs["exact_boundary_radius"] = float(scenes.boundary_radius(sc, parts))
-    return ds
+    return results.dataset(engine, integrator, theta_out, w_out, solve)

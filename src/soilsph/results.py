@@ -1,0 +1,136 @@
+"""A run's labelled Dataset: the fields, their exact counterparts and errors over the
+scene's error region, the run's metrics and its provenance.
+
+Every name, dimension and unit comes from ``soilsph.variables``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import TYPE_CHECKING
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+from .engine.geometry import Particles
+from .labels import format_count, format_time
+from .scenes import Scene
+from .variables import attrs, dims
+
+if TYPE_CHECKING:
+    from .engine.integrators import Integrator
+    from .run import Engine
+
+
+class InadmissibleMoistureWarning(UserWarning):
+    """The volumetric water content left [0, 1]: the linear model is outside its physics."""
+
+
+def relative_errors(numeric: np.ndarray, reference: np.ndarray, volume: np.ndarray) -> tuple[float, float]:
+    """(relative L2, relative max) error; the L2 norm is weighted by particle volume."""
+    diff = numeric - reference
+    ref_l2 = np.sqrt(np.sum(volume * reference**2))
+    ref_max = np.max(np.abs(reference), initial=0.0)
+    l2 = np.sqrt(np.sum(volume * diff**2)) / ref_l2 if ref_l2 > 0 else np.sqrt(np.sum(volume * diff**2))
+    mx = np.max(np.abs(diff), initial=0.0) / ref_max if ref_max > 0 else np.max(np.abs(diff), initial=0.0)
+    return float(l2), float(mx)
+
+
+def _particle_coords(parts: Particles) -> dict:
+    n = parts.n_inner
+    pos = parts.position[:n]
+    coords = {"x": ("particle", pos[:, 0], attrs("x")), "r": ("particle", parts.radius[:n], attrs("r"))}
+    if parts.dim == 2:
+        coords["y"] = ("particle", pos[:, 1], attrs("y"))
+    return coords
+
+
+def _particle_vars(parts: Particles) -> dict:
+    n = parts.n_inner
+    return {
+        "volume": (dims("volume"), parts.volume[:n], attrs("volume" if parts.dim == 2 else "volume_line")),
+        "source_fraction": (dims("source_fraction"), parts.source_fraction, attrs("source_fraction")),
+    }
+
+
+def _provenance(sc: Scene) -> dict:
+    return {
+        "Conventions": "CF-1.8",
+        "source": f"soilsph {__version__}",
+        "software_version": __version__,
+        "scenario": sc.to_json(),
+    }
+
+
+def particle_dataset(scenario: Scene) -> xr.Dataset:
+    """The domain's particles alone (positions, volumes, source shares): no run."""
+    parts = scenario.build_particles()
+    ds = xr.Dataset(data_vars=_particle_vars(parts), coords=_particle_coords(parts))
+    ds.attrs = {**_provenance(scenario), "title": f"soilsph {scenario.particles.arrangement} arrangement",
+                "spacing_used": float(parts.spacing), "particles": int(parts.n_inner)}
+    return ds
+
+
+def dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) -> xr.Dataset:
+    sc, parts = engine.scenario, engine.particles
+    n = parts.n_inner
+    times = np.asarray(sc.time.outputs, dtype=float)
+    coords = {"time": ("time", times, attrs("time")), **_particle_coords(parts)}
+    data = {
+        "temperature": (dims("temperature"), sc.initial.temperature + theta, attrs("temperature")),
+        **_particle_vars(parts),
+    }
+    if w is not None:
+        moisture = sc.initial.moisture + w
+        data["moisture"] = (dims("moisture"), moisture, attrs("moisture"))
+        outside = (moisture < 0.0) | (moisture > 1.0)
+        data["moisture_inadmissible"] = (dims("moisture_inadmissible"), outside.astype(np.int8),
+                                         attrs("moisture_inadmissible"))
+        if outside.any():
+            k = int(np.argmax(outside.any(axis=1)))
+            warnings.warn(
+                f"volumetric water content leaves [0, 1] at t = {format_time(times[k])} ({times[k]:.6g} s) on "
+                f"{format_count(outside[k].sum())} particles (range {moisture[k].min():.4g} to {moisture[k].max():.4g}); "
+                "recorded in 'moisture_inadmissible'",
+                InadmissibleMoistureWarning, stacklevel=4)
+
+    # The exact fields are stored beside the numerical ones, so a reader compares without
+    # recomputing them; the errors are taken over the scene's error region.
+    exact = [sc.exact_fields(parts, t) for t in times]
+    changes = {"temperature": (theta, np.array([e[0] for e in exact]), sc.initial.temperature)}
+    if w is not None:
+        changes["moisture"] = (w, np.array([e[1] for e in exact]), sc.initial.moisture)
+    region = sc.error_region(parts)
+    vol = parts.volume[:n][region]
+    where = sc.error_region_label()
+    for field, (numeric, exact_change, initial) in changes.items():
+        data[f"{field}_exact"] = (dims(f"{field}_exact"), initial + exact_change, attrs(f"{field}_exact"))
+        errors = np.array([relative_errors(numeric[k][region], exact_change[k][region], vol)
+                           for k in range(len(times))])
+        for column, norm in enumerate(("l2", "max")):
+            name = f"{field}_error_{norm}"
+            data[name] = (dims(name), errors[:, column], attrs(name, region=where))
+    ds = xr.Dataset(data_vars=data, coords=coords)
+    ds.attrs = {
+        **_provenance(sc),
+        "title": f"soilsph {sc.scene} scene",
+        "integrator": integrator.name,
+        "time_step": float(integrator.step),
+        "explicit_step_limit": float(engine.system.explicit_step_limit()),
+        "spectral_radius": float(engine.system.spectral_radius()),
+        "steps": int(integrator.steps),
+        "operator_applications": int(integrator.operator_applications),
+        "linear_solves": int(integrator.linear_solves),
+        "particles": int(n),
+        "held_particles": int(parts.position.shape[0] - n),
+        "spacing_used": float(parts.spacing),
+        "neighbour_entries": int(engine.operator.nnz),
+        "threads": int(engine.threads),
+        "setup_wall_time": float(engine.setup_wall_time),
+        "solve_wall_time": float(solve_wall_time),
+        "error_region": where,
+        "history": f"soilsph {__version__}: simulate({sc.scene})",
+    }
+    ds.attrs.update(sc.result_attrs(parts))
+    return ds

@@ -1,0 +1,138 @@
+"""What every scene is asked for: the one interface between a scene and the rest.
+
+The engine's driver (``soilsph.run``), the Dataset (``soilsph.results``), the cost
+estimate (``soilsph.budget``), the sweeps and the figures ask a scene these questions and
+never which scene it is.  A scene is its validated pydantic model: the parameters and
+what follows from them live in one class.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+from pydantic import model_validator
+
+from ..engine import geometry
+from ..engine.kernels import reach
+from ..parameters import MAX_PARTICLES, MIN_SPACINGS_PER_SOURCE, CoupledInitial, CoupledMaterial, FieldProblem, \
+    Model, ThermalInitial, ThermalMaterial, Time, shown
+
+
+class Scene(Model):
+    time: Time
+
+    #: Whether the scene carries a moisture field (and takes moisture keys).
+    has_moisture: ClassVar[bool]
+
+    def to_json(self) -> str:
+        return self.model_dump_json()
+
+    @property
+    def dimension(self) -> int:
+        """1 on a line, 2 in a plane."""
+        return self.particles.dimension
+
+    # -- asked by the engine's driver --------------------------------------------------
+
+    def far_depth(self) -> float:
+        """Depth of the layer beyond the domain: one full kernel support, m."""
+        p = self.particles
+        return reach(p.kernel, p.smoothing_ratio, p.spacing)
+
+    def build_particles(self) -> geometry.Particles:
+        raise NotImplementedError
+
+    def source_term(self, particles: geometry.Particles) -> np.ndarray:
+        """The constant source term at each domain particle, K/s."""
+        return self.source.strength * particles.source_fraction
+
+    # -- asked by the Dataset ----------------------------------------------------------
+
+    def exact_fields(self, particles: geometry.Particles, t: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """Exact theta (K) and w (None without moisture) at the domain particles at time t."""
+        raise NotImplementedError
+
+    def error_region(self, particles: geometry.Particles) -> np.ndarray:
+        """Which domain particles the error norms are taken over."""
+        raise NotImplementedError
+
+    def error_region_label(self) -> str:
+        """The error region in words, for the error variables' attributes."""
+        raise NotImplementedError
+
+    def result_attrs(self, particles: geometry.Particles) -> dict:
+        """Global attributes the scene's results carry beyond every run's."""
+        return {}
+
+    # -- asked by the cost estimate, before any particle exists --------------------------
+
+    def particle_counts(self, depth: float) -> tuple[float, float, float]:
+        """(domain particles, held particles, spacing used, m), with a far layer ``depth``
+        spacings deep, from the domain's size alone."""
+        raise NotImplementedError
+
+    def patch(self, spacing: float, radius: float, depth: float) -> geometry.Particles:
+        """A patch of this scene's arrangement (``radius`` and ``depth`` in units of
+        ``spacing``), for the cost estimate's spectral radius per spacing^-2."""
+        raise NotImplementedError
+
+    def slowest_rate(self, spacing: float) -> float:
+        """The lowest eigenvalue of -Laplacian on the domain as held, 1/m^2."""
+        raise NotImplementedError
+
+
+class ThermalScene(Scene):
+    """A scene of temperature alone: no moisture field, no moisture keys."""
+
+    material: ThermalMaterial
+    initial: ThermalInitial
+
+    has_moisture: ClassVar[bool] = False
+
+
+class CoupledScene(Scene):
+    """A scene of temperature and moisture, coupled by thermal-moisture diffusion."""
+
+    material: CoupledMaterial
+    initial: CoupledInitial
+
+    has_moisture: ClassVar[bool] = True
+
+
+class OneSource:
+    """The checks of a scene with one ``source`` inside one ``domain`` that holds about
+    ``domain_particles()`` particles."""
+
+    @property
+    def source_width(self) -> float:
+        """The length a source is resolved against, m (its half width or radius)."""
+        return self.source.width
+
+    @property
+    def source_symbol(self) -> str:
+        return self.source.symbol
+
+    def domain_particles(self) -> float:
+        raise NotImplementedError
+
+    @model_validator(mode="after")
+    def _source_fits(self):
+        src, domain = self.source, self.domain
+        if src.width >= getattr(domain, domain.size):
+            raise FieldProblem(f"source.{src.size}", f"must be smaller than domain.{domain.size}")
+        extent, spacing = src.extent_sizes * src.width, self.particles.spacing
+        if extent < MIN_SPACINGS_PER_SOURCE * spacing:
+            raise FieldProblem(
+                "particles.spacing",
+                f"the source ({src.extent} = {shown(extent)} m) is not resolved by particles.spacing = "
+                f"{shown(spacing)} m: the spacing must be at most {shown(extent / MIN_SPACINGS_PER_SOURCE, 'down')} m",
+            )
+        count = self.domain_particles()
+        if count > MAX_PARTICLES:
+            raise FieldProblem(
+                "particles.spacing",
+                f"particles.spacing = {shown(spacing)} m fills {domain.words} with about "
+                f"{shown(count)} particles, more than the operator can index ({MAX_PARTICLES:.3g})",
+            )
+        return self

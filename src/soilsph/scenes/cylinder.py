@@ -1,0 +1,96 @@
+"""The cylinder (paper section 4): a cylindrical heat source in unsaturated soil, heat
+and moisture, in a disk held at its initial state."""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic import Field
+
+from ..engine import geometry
+from ..parameters import DomainBlock, Length, PlaneParticles, SourceBlock
+from .base import CoupledScene, OneSource
+
+#: The error is reported within two source diameters of the centre (r <= 4R: the paper's 2 m).
+ERROR_RADII = 4.0
+#: The first zero of J0: the slowest mode of a disk held at its edge.
+_J0_FIRST_ZERO = 2.404825557695773
+
+
+class CylinderSource(SourceBlock):
+    radius: Length = Field(description="R, m")
+
+    size, symbol, extent = "radius", "R", "diameter 2 * radius"
+
+
+class CylinderDomain(DomainBlock):
+    radius: Length = Field(description="m; beyond it the soil stays at its initial state")
+
+    size, words = "radius", "the disk"
+
+
+class Cylinder(OneSource, CoupledScene):
+    """Paper section 4: a cylindrical heat source in unsaturated soil, heat and moisture."""
+
+    scene: Literal["cylinder"]
+    source: CylinderSource
+    domain: CylinderDomain
+    particles: PlaneParticles
+
+    def domain_particles(self) -> float:
+        return math.pi * (self.domain.radius / self.particles.spacing) ** 2
+
+    def build_particles(self) -> geometry.Particles:
+        p, src = self.particles, self.source
+        build = geometry.PLANE_ARRANGEMENTS[p.arrangement]
+        return build(p.spacing, self.domain.radius, self.far_depth(), src.radius, src.rule)
+
+    def boundary_radius(self, spacing: float) -> float:
+        """Where the held layer imposes the initial state, m: its first particles sit about
+        half a spacing outside the domain radius (exactly so on the annular arrangement)."""
+        return self.domain.radius + 0.5 * spacing
+
+    def exact_solution(self, r: np.ndarray, t: float, boundary_radius: float):
+        """Exact theta (K) and w at radii ``r`` (m) at time t, in the disk held at its
+        initial state at ``boundary_radius`` (Fourier-Bessel); it equals the
+        unbounded-plane solution until heat reaches the edge."""
+        from .. import exact  # here, not above: it loads scipy, which validating a scenario does not need
+
+        m, src = self.material, self.source
+        theta = exact.finite_cylinder_temperature_rise(r, t, diffusivity=m.thermal_diffusivity, radius=src.radius,
+                                                       strength=src.strength, boundary_radius=boundary_radius)
+        w = exact.finite_cylinder_moisture_change(
+            r, t, thermal_diffusivity=m.thermal_diffusivity, moisture_diffusivity=m.moisture_diffusivity,
+            thermal_moisture_diffusivity=m.thermal_moisture_diffusivity, radius=src.radius, strength=src.strength,
+            boundary_radius=boundary_radius)
+        return theta, w
+
+    def exact_fields(self, particles, t):
+        return self.exact_solution(particles.radius[: particles.n_inner], t, self.boundary_radius(particles.spacing))
+
+    def error_region(self, particles):
+        r = particles.radius[: particles.n_inner]
+        return r <= ERROR_RADII * self.source.radius * (1 + 1e-12)
+
+    def error_region_label(self) -> str:
+        return "r <= %g m" % (ERROR_RADII * self.source.radius)
+
+    def result_attrs(self, particles):
+        return {"exact_boundary_radius": float(self.boundary_radius(particles.spacing))}
+
+    def particle_counts(self, depth):
+        spacing, outer = self.particles.spacing, depth + 1.0
+        if self.particles.arrangement == "annular":  # geometry.annular rounds the spacing, then adds whole rings
+            rings = self.source.radius / spacing
+            spacing = self.source.radius / max(1, round(rings)) if rings < 1e15 else spacing
+            outer = math.ceil(depth) + 1.0
+        r = self.domain.radius / spacing
+        return math.pi * r * r, math.pi * outer * (2.0 * r + outer), spacing
+
+    def patch(self, spacing, radius, depth):
+        return geometry.PLANE_ARRANGEMENTS[self.particles.arrangement](spacing, radius, depth, spacing, "centre")
+
+    def slowest_rate(self, spacing):
+        return (_J0_FIRST_ZERO / (self.domain.radius + 0.5 * spacing)) ** 2

@@ -1,0 +1,78 @@
+"""The rod (paper section 3.3): a heated stretch of an unbounded line, temperature only."""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic import Field
+
+from ..engine import geometry
+from ..parameters import DomainBlock, Length, LineParticles, SourceBlock
+from .base import OneSource, ThermalScene
+
+#: The error is reported within one source width of the centre (|x| <= 2a: the paper's |x| <= 1 m).
+ERROR_HALF_WIDTHS = 2.0
+#: Figure 5 shows the line out to three source half widths each side (the paper's 1.5 m).
+FIGURE_HALF_WIDTHS = 3.0
+
+
+class RodSource(SourceBlock):
+    half_width: Length = Field(description="a, m: the source fills -a < x < a")
+
+    size, symbol, extent = "half_width", "a", "width 2 * half_width"
+
+
+class RodDomain(DomainBlock):
+    half_length: Length = Field(description="m; beyond +-half_length the line stays at T0")
+
+    size, words = "half_length", "the line"
+
+
+class Rod(OneSource, ThermalScene):
+    """Paper section 3.3: a heated stretch of an unbounded line, temperature only."""
+
+    scene: Literal["rod"]
+    source: RodSource
+    domain: RodDomain
+    particles: LineParticles
+
+    def domain_particles(self) -> float:
+        return 2 * self.domain.half_length / self.particles.spacing
+
+    @property
+    def figure_half_width(self) -> float:
+        """How far each side of the centre figure 5 shows the line, m."""
+        return FIGURE_HALF_WIDTHS * self.source.half_width
+
+    def build_particles(self) -> geometry.Particles:
+        p, src = self.particles, self.source
+        return geometry.line(p.spacing, self.domain.half_length, self.far_depth(), src.half_width, src.rule)
+
+    def exact_solution(self, x: np.ndarray, t: float) -> np.ndarray:
+        """Exact temperature rise, K, at positions ``x`` (m) at time t: the paper's
+        unbounded-line integral."""
+        from .. import exact  # here, not above: it loads scipy, which validating a scenario does not need
+
+        return exact.rod_temperature_rise(x, t, diffusivity=self.material.thermal_diffusivity,
+                                          half_width=self.source.half_width, strength=self.source.strength)
+
+    def exact_fields(self, particles, t):
+        return self.exact_solution(particles.position[: particles.n_inner, 0], t), None
+
+    def error_region(self, particles):
+        r = particles.radius[: particles.n_inner]
+        return r <= ERROR_HALF_WIDTHS * self.source.half_width * (1 + 1e-12)
+
+    def error_region_label(self) -> str:
+        return "|x| <= %g m" % (ERROR_HALF_WIDTHS * self.source.half_width)
+
+    def particle_counts(self, depth):
+        return 2.0 * self.domain.half_length / self.particles.spacing + 1.0, 2.0 * (depth + 1.0), self.particles.spacing
+
+    def patch(self, spacing, radius, depth):
+        return geometry.line(spacing, radius, depth, spacing, "centre")
+
+    def slowest_rate(self, spacing):
+        return (math.pi / (2.0 * self.domain.half_length + spacing)) ** 2
