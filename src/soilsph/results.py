@@ -16,7 +16,7 @@ from . import __version__
 from .engine.geometry import Particles
 from .labels import format_count, format_time
 from .scenes import Scene
-from .variables import attrs, dims
+from .variables import ERROR_NORMS, attrs, dims, error_name, global_attrs
 
 if TYPE_CHECKING:
     from .engine.integrators import Integrator
@@ -67,8 +67,8 @@ def particle_dataset(scenario: Scene) -> xr.Dataset:
     """The domain's particles alone (positions, volumes, source shares): no run."""
     parts = scenario.build_particles()
     ds = xr.Dataset(data_vars=_particle_vars(parts), coords=_particle_coords(parts))
-    ds.attrs = {**_provenance(scenario), "title": f"soilsph {scenario.particles.arrangement} arrangement",
-                "spacing_used": float(parts.spacing), "particles": int(parts.n_inner)}
+    ds.attrs = global_attrs(**_provenance(scenario), title=f"soilsph {scenario.particles.arrangement} arrangement",
+                            spacing_used=float(parts.spacing), particles=int(parts.n_inner))
     return ds
 
 
@@ -108,29 +108,29 @@ def dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) -
         data[f"{field}_exact"] = (dims(f"{field}_exact"), initial + exact_change, attrs(f"{field}_exact"))
         errors = np.array([relative_errors(numeric[k][region], exact_change[k][region], vol)
                            for k in range(len(times))])
-        for column, norm in enumerate(("l2", "max")):
-            name = f"{field}_error_{norm}"
+        for column, norm in enumerate(ERROR_NORMS):
+            name = error_name(field, norm)
             data[name] = (dims(name), errors[:, column], attrs(name, region=where))
     ds = xr.Dataset(data_vars=data, coords=coords)
-    ds.attrs = {
+    ds.attrs = global_attrs(
         **_provenance(sc),
-        "title": f"soilsph {sc.scene} scene",
-        "integrator": integrator.name,
-        "time_step": float(integrator.step),
-        "explicit_step_limit": float(engine.system.explicit_step_limit()),
-        "spectral_radius": float(engine.system.spectral_radius()),
-        "steps": int(integrator.steps),
-        "operator_applications": int(integrator.operator_applications),
-        "linear_solves": int(integrator.linear_solves),
-        "particles": int(n),
-        "held_particles": int(parts.position.shape[0] - n),
-        "spacing_used": float(parts.spacing),
-        "neighbour_entries": int(engine.operator.nnz),
-        "threads": int(engine.threads),
-        "setup_wall_time": float(engine.setup_wall_time),
-        "solve_wall_time": float(solve_wall_time),
-        "error_region": where,
-        "history": f"soilsph {__version__}: simulate({sc.scene})",
-    }
-    ds.attrs.update(sc.result_attrs(parts))
+        title=f"soilsph {sc.scene} scene",
+        integrator=integrator.name,
+        time_step=float(integrator.step),
+        explicit_step_limit=float(engine.system.explicit_step_limit()),
+        spectral_radius=float(engine.system.spectral_radius()),
+        steps=int(integrator.steps),
+        operator_applications=int(integrator.operator_applications),
+        linear_solves=int(integrator.linear_solves),
+        particles=int(n),
+        held_particles=int(parts.position.shape[0] - n),
+        spacing_used=float(parts.spacing),
+        neighbour_entries=int(engine.operator.nnz),
+        threads=int(engine.threads),
+        setup_wall_time=float(engine.setup_wall_time),
+        solve_wall_time=float(solve_wall_time),
+        error_region=where,
+        history=f"soilsph {__version__}: simulate({sc.scene})",
+        **sc.result_attrs(parts),
+    )
     return ds

@@ -1,7 +1,8 @@
-"""Every quantity the engine writes, declared once: dims, units and meaning.
+"""Every quantity a result file holds, declared once: dims, units and meaning.
 
-The NetCDF attributes are taken from here (never retyped elsewhere), so a
-variable's unit and description live in exactly one place.
+The variables' NetCDF attributes are taken from here (never retyped elsewhere), and so
+are the global attributes' units and meanings (``ATTRIBUTES``): each lives in exactly one
+place.  A file lists its global attributes' units in ``attribute_units``.
 """
 
 from __future__ import annotations
@@ -24,6 +25,20 @@ class Variable:
         if self.comment:
             out["comment"] = self.comment.format(**context)
         return out
+
+
+#: The norms every field's error is reported in, per output time.
+ERROR_NORMS = ("l2", "max")
+#: The fields a scene may carry, each with its exact counterpart and errors.
+FIELDS = ("temperature", "moisture")
+
+
+def error_name(field: str, norm: str) -> str:
+    return f"{field}_error_{norm}"
+
+
+#: Every error variable, temperature's first.
+ERRORS = tuple(error_name(field, norm) for field in FIELDS for norm in ERROR_NORMS)
 
 
 def _error(field: str, symbol: str, norm: str) -> Variable:
@@ -64,8 +79,8 @@ VARIABLES: dict[str, Variable] = {
         ("time", "particle"), "1", "volumetric water content by the exact solution at the particle, initial + w*",
         comment="soilsph.exact: the disk held at its initial state from the radius in attribute "
                 "exact_boundary_radius"),
-    **{f"{field}_error_{norm}": _error(field, symbol, norm)
-       for field, symbol in (("temperature", "theta"), ("moisture", "w")) for norm in ("l2", "max")},
+    **{error_name(field, norm): _error(field, symbol, norm)
+       for field, symbol in (("temperature", "theta"), ("moisture", "w")) for norm in ERROR_NORMS},
 }
 
 
@@ -75,3 +90,51 @@ def attrs(name: str, **context: str) -> dict[str, str]:
 
 def dims(name: str) -> tuple[str, ...]:
     return VARIABLES[name].dims
+
+
+@dataclass(frozen=True)
+class Attribute:
+    """A global attribute: its units (None for text) and meaning."""
+
+    units: str | None
+    meaning: str
+
+
+ATTRIBUTES: dict[str, Attribute] = {
+    # provenance
+    "Conventions": Attribute(None, "the CF conventions the file follows"),
+    "source": Attribute(None, "the software that wrote the file"),
+    "software_version": Attribute(None, "soilsph's version"),
+    "scenario": Attribute(None, "the validated scenario, JSON: soilsph.scenario.scenario_from_json rebuilds it"),
+    "title": Attribute(None, "what the file holds"),
+    "history": Attribute(None, "how the file was made"),
+    # the run's method
+    "integrator": Attribute(None, "the time integrator"),
+    "time_step": Attribute("s", "the time step (inf: the integrator takes none)"),
+    "explicit_step_limit": Attribute("s", "the largest stable explicit Euler step, 2 / spectral_radius"),
+    "spectral_radius": Attribute("s-1", "spectral radius of the semi-discrete operator A"),
+    "spacing_used": Attribute("m", "the particle spacing the arrangement used (annular rounds it)"),
+    "particles": Attribute("1", "number of domain particles"),
+    "held_particles": Attribute("1", "particles beyond the domain (held at the initial state, or mirror images)"),
+    "neighbour_entries": Attribute("1", "stored entries of the SPH operator (neighbour pairs, both ways)"),
+    # the run's cost
+    "steps": Attribute("1", "time steps (Krylov: basis vectors)"),
+    "operator_applications": Attribute("1", "applications of the SPH operator to one field"),
+    "linear_solves": Attribute("1", "sparse linear solves (TR-BDF2)"),
+    "threads": Attribute("1", "threads the engine's loops ran on"),
+    "setup_wall_time": Attribute("s", "wall time of arrangement, neighbour search, operator and spectral bound"),
+    "solve_wall_time": Attribute("s", "wall time of the time stepping, numba compilation excluded"),
+    # verification
+    "error_region": Attribute(None, "the particles the error variables are taken over"),
+    "exact_boundary_radius": Attribute("m", "where the exact solution holds the initial state (cylinder)"),
+}
+
+
+def global_attrs(**values) -> dict:
+    """``values`` as a file's global attributes, each declared in ``ATTRIBUTES``, with
+    ``attribute_units`` listing the units of those that have one."""
+    unknown = set(values) - set(ATTRIBUTES)
+    if unknown:
+        raise KeyError(f"undeclared global attributes: {sorted(unknown)} (declare them in soilsph.variables)")
+    units = "; ".join(f"{name}: {ATTRIBUTES[name].units}" for name in values if ATTRIBUTES[name].units)
+    return {**values, "attribute_units": units}
