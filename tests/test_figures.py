@@ -2,9 +2,12 @@
 reader would make by eye, where they can be made in code (legends beside the data, the
 inadmissible band where water content goes below 0, one radial unit, the time unit)."""
 
+import os
+import subprocess
+import sys
 import warnings
 
-import matplotlib.pyplot as plt
+import matplotlib.style
 import numpy as np
 import pytest
 import xarray as xr
@@ -156,7 +159,7 @@ def test_every_work_precision_series_looks_different(files, drawn, tmp_path):
 ])
 def test_method_styles_are_distinct_however_many(vary):
     ds = xr.Dataset(coords={name: (name, values) for name, values in {"spacing_ratio": [5, 10], **vary}.items()})
-    with plt.style.context(figures.STYLE):
+    with matplotlib.style.context(figures.STYLE):
         looks = [(colour, style) for _, _, colour, style in figures._methods(ds)]
     assert len(looks) == np.prod([len(v) for v in vary.values()]) == len(set(looks))
 
@@ -166,3 +169,14 @@ def test_convergence_ticks_are_the_swept_spacings(files, drawn, tmp_path):
     ax = drawn[0].axes[0]
     assert np.allclose(sorted(ax.get_xticks()), sorted(0.5 / np.array([3, 4])))
     assert not ax.xaxis.get_minorticklocs().size
+
+
+def test_importing_the_figures_leaves_the_backend_and_pyplot_alone(files, tmp_path):
+    code = ("import sys, matplotlib; from soilsph.workflow import figures; "
+            f"figures.FIGURES['fig05']({str(files['rod'])!r}, output={str(tmp_path / 'rod.png')!r}); "
+            "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ, "MPLBACKEND": "svg"})
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["svg", "False"]
+    assert (tmp_path / "rod.png").read_bytes().startswith(b"\x89PNG")

@@ -12,22 +12,22 @@ from functools import partial
 from pathlib import Path
 
 import matplotlib
+import matplotlib.colors
+import matplotlib.style
+import matplotlib.ticker
+import numpy as np
+from matplotlib.collections import PatchCollection
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Rectangle, Wedge
 
-matplotlib.use("Agg")  # files only: figures are drawn on machines without a screen
+from .. import scenes
+from ..files import replacing
+from ..io import read
+from ..labels import format_time, time_unit
+from ..scenario import scenario_from_json
 
-import matplotlib.pyplot as plt  # noqa: E402
-import matplotlib.colors  # noqa: E402
-import matplotlib.ticker  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import PatchCollection  # noqa: E402
-from matplotlib.patches import Circle, Rectangle, Wedge  # noqa: E402
-
-from .. import scenes  # noqa: E402
-from ..files import replacing  # noqa: E402
-from ..io import read  # noqa: E402
-from ..labels import format_time, time_unit  # noqa: E402
-from ..scenario import scenario_from_json  # noqa: E402
-
+# Figures are drawn on matplotlib.figure.Figure, not through pyplot: files need no
+# backend, so importing this module leaves the importer's backend and pyplot alone.
 STYLE = Path(__file__).with_name("soilsph.mplstyle")
 
 
@@ -35,8 +35,7 @@ def _save(fig, output) -> None:
     output = Path(output)
     for path in dict.fromkeys([output, output.with_suffix(".pdf")]):
         with replacing(path) as tmp:  # the temporary's name does not end in the format
-            fig.savefig(tmp, format=path.suffix.lstrip(".") or plt.rcParams["savefig.format"])
-    plt.close(fig)
+            fig.savefig(tmp, format=path.suffix.lstrip(".") or matplotlib.rcParams["savefig.format"])
 
 
 def _open(path):
@@ -76,8 +75,9 @@ def arrangement(particles_nc, output) -> None:
         for xi, yi in zip(x[inside], y[inside]):
             cells.append(Rectangle((xi - spacing / 2, yi - spacing / 2), spacing, spacing))
     covered = float(np.sum(ds.volume.values[inside]))
-    with plt.style.context(STYLE):
-        fig, ax = plt.subplots(figsize=(6.2, 6.2))
+    with matplotlib.style.context(STYLE):
+        fig = Figure(figsize=(6.2, 6.2))
+        ax = fig.subplots()
         ax.add_collection(PatchCollection(cells, facecolor="#f4a582", edgecolor="#b2182b", linewidth=0.4,
                                           label="cells of particles inside (centre rule)"))
         ax.add_patch(Circle((0, 0), radius, fill=False, color="black", linestyle="--", linewidth=1.4,
@@ -111,8 +111,9 @@ def rod(run_nc, output) -> None:
     m, s = sc.material, sc.source
     dense = np.linspace(-1.5, 1.5, 601)
     unit = time_unit(ds.time.values)
-    with plt.style.context(STYLE):
-        fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.0, 6.4), sharex=True, height_ratios=[2, 1])
+    with matplotlib.style.context(STYLE):
+        fig = Figure(figsize=(7.0, 6.4))
+        top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
         step = max(1, int(0.05 / float(ds.attrs["spacing_used"])))
         for k, t in enumerate(ds.time.values):
             sph = ds.temperature.values[k, order]
@@ -209,8 +210,9 @@ def _profiles(run_nc, output, name, number) -> None:
     centre, values = radial_means(ds, name)
     dense = np.linspace(0, sc.domain.radius, 400)
     unit = time_unit(ds.time.values)
-    with plt.style.context(STYLE):
-        fig, ax = plt.subplots()
+    with matplotlib.style.context(STYLE):
+        fig = Figure()
+        ax = fig.subplots()
         for k in _pick_times(ds.time.values):
             t = float(ds.time.values[k])
             line, = ax.plot(dense / radius, _exact_cylinder(sc, ds, dense, t)[which], "-")
@@ -245,8 +247,9 @@ def _histories(run_nc, output, name, number) -> None:
     base = sc.initial.temperature if name == "temperature" else sc.initial.moisture
     ratios = [ratio for ratio in HISTORY_RADII if ratio * radius <= sc.domain.radius]
     ex_dense = np.array([_exact_cylinder(sc, ds, radius * np.array(ratios), t)[which] for t in dense_t])
-    with plt.style.context(STYLE):
-        fig, ax = plt.subplots()
+    with matplotlib.style.context(STYLE):
+        fig = Figure()
+        ax = fig.subplots()
         for j, ratio in enumerate(ratios):
             r = ratio * radius
             sph = np.array([np.interp(r, centre, row) for row in values])
@@ -281,9 +284,9 @@ def _methods(ds):
     others = [d for d in ds.dims if d not in ("time", "spacing_ratio")]
     by_colour = [d for d in others if d != _STYLED_BY_LINE]
     colour_combos = list(itertools.product(*(range(ds.sizes[d]) for d in by_colour)))
-    palette = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    palette = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     if len(colour_combos) > len(palette):
-        palette = [matplotlib.colors.to_hex(c) for c in plt.get_cmap("tab20").colors]
+        palette = [matplotlib.colors.to_hex(c) for c in matplotlib.colormaps["tab20"].colors]
     rounds = -(-len(colour_combos) // len(palette))  # colour rounds, each in its own line styles
     for combo in itertools.product(*(range(ds.sizes[d]) for d in others)):
         index = dict(zip(others, combo))
@@ -328,9 +331,9 @@ def work_precision(gathered_nc, output) -> None:
     ds = read(gathered_nc)
     sc = scenario_from_json(ds.attrs["base_scenario"])
     fields = _atlas_fields(ds)
-    with plt.style.context(STYLE):
-        fig, axes = plt.subplots(1, len(fields), figsize=(5.2 * len(fields), 4.6), squeeze=False,
-                                 layout="constrained")
+    with matplotlib.style.context(STYLE):
+        fig = Figure(figsize=(5.2 * len(fields), 4.6), layout="constrained")
+        axes = fig.subplots(1, len(fields), squeeze=False)
         for ax, field in zip(axes[0], fields):
             for label, sel, colour, linestyle in _methods(ds):
                 sub = ds.sel(sel).isel(time=-1)
@@ -361,11 +364,11 @@ def convergence(gathered_nc, output) -> None:
     ratios = ds.spacing_ratio.values
     spacing = width / ratios.astype(float)
     fields = _atlas_fields(ds)
-    with plt.style.context(STYLE):
+    with matplotlib.style.context(STYLE):
         methods = list(_methods(ds))  # inside the style: its colours
         orders = {label: [] for label, *_ in methods}
-        fig, axes = plt.subplots(1, len(fields), figsize=(5.2 * len(fields), 4.6), squeeze=False,
-                                 layout="constrained")
+        fig = Figure(figsize=(5.2 * len(fields), 4.6), layout="constrained")
+        axes = fig.subplots(1, len(fields), squeeze=False)
         for ax, field in zip(axes[0], fields):
             symbol = "θ" if field.startswith("temperature") else "w"
             for label, sel, colour, linestyle in methods:
@@ -392,8 +395,9 @@ def convergence(gathered_nc, output) -> None:
 
 def error_profiles(*run_ncs, output) -> None:
     """Radial profile of the pointwise temperature error, one curve per run (arrangement/rule)."""
-    with plt.style.context(STYLE):
-        fig, ax = plt.subplots()
+    with matplotlib.style.context(STYLE):
+        fig = Figure()
+        ax = fig.subplots()
         for path in run_ncs:
             ds, sc = _open(path)
             t = float(ds.time[-1])
