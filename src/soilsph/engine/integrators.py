@@ -1,4 +1,4 @@
-"""Time integrators behind one interface: ``Integrator.advance(state, t0, t1)``.
+"""Time integrators behind one interface: ``Integrator.run(state, outputs)``.
 
 All advance the linear system u' = A u + b of ``system.py`` between output times, and
 count the operator applications they spend (one application = L applied to every
@@ -34,8 +34,10 @@ def _segments(t0: float, t1: float, step: float) -> tuple[int, float]:
 
 
 class Integrator:
+    """A time stepper defines ``advance(state, t0, t1, chunk_done)``, which ``run`` calls
+    between output times; a scheme that is not a time stepper overrides ``run`` instead."""
+
     name = ""
-    explicit = False
     #: Whether the run's progress is simulated time (the time steppers), or, for a scheme
     #: that reaches every output only at its end, its own work, reported to ``work_done``.
     advances_in_time = True
@@ -58,9 +60,6 @@ class Integrator:
 
     def check(self) -> None:
         """Refuse a step this scheme cannot take."""
-
-    def advance(self, state: State, t0: float, t1: float, chunk_done=None) -> None:
-        raise NotImplementedError
 
     def run(self, state: State, outputs, chunk_done=None):
         """Yield (t, theta, w) at each output time, advancing ``state`` from rest at t = 0.
@@ -99,7 +98,6 @@ class ExplicitEuler(Integrator):
     """The paper's scheme.  Default step 1 / rho(A): every mode then decays without sign flips."""
 
     name = "euler"
-    explicit = True
     chunk = 200  # steps between blow-up checks and progress updates
 
     def default_step(self):
@@ -234,7 +232,6 @@ class RKL2(Integrator):
     """
 
     name = "rkl2"
-    explicit = True
     safety = 0.9  # fraction of the stage polynomial's stability interval used
     steps_per_output = 16
 
