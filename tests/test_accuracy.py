@@ -1,4 +1,4 @@
-"""The engine against exact solutions, at the tolerances the foundation issue states.
+"""The engine against exact solutions, each test at its stated tolerance.
 
 Parametrised over every arrangement, kernel and integrator that is registered, so a new
 one is covered the moment it exists.

@@ -1,4 +1,5 @@
-"""Issue 5's catalogue of hard cases, each with its expected outcome, and the run guards."""
+"""The catalogue of hard cases (soilsph.workflow.stability), each with its expected
+outcome, and the run guards."""
 
 import warnings
 

@@ -5,10 +5,10 @@ and the refusal of a run that does not fit this machine.
 - Neighbours per particle and the spectral radius of the operator: from a patch of the
   same arrangement at unit spacing, a few hundred particles whose every row has its
   full support, by a dense eigenvalue solve.  The radius scales as 1/spacing^2, so the
-  patch stands for every spacing; on the assembled operators it is within a few per
-  cent of the engine's Lanczos bound (tests/test_budget.py), where the Gershgorin
-  bound of a row lies 20-70 % above it.  The corrected operator's radius is taken as
-  the Brookshaw one (they differ by under 3 %).
+  patch stands for every spacing; tests/test_budget.py holds the explicit limit it gives
+  within 5 % of the engine's (from its Lanczos bound on the assembled operator), which a
+  row's Gershgorin bound would miss by far more.  The corrected operator's radius is
+  taken as the Brookshaw one, which it closely follows (docs/estimates.md).
 - Memory: bytes per particle linear in the neighbour count, plus the stored outputs.
 - Steps: from the explicit limit 2 / (largest diffusivity x radius), as the integrators
   choose them; time at a nominal rate per integrator.
@@ -29,7 +29,8 @@ from .engine import geometry
 from .errors import TooLargeError
 from .engine.kernels import KERNELS
 
-#: Patch radius in spacings: the rows' spectral radius settles within 1-4 % by then.
+#: Patch radius in spacings: large enough for the rows' spectral radius to have settled
+#: (docs/estimates.md).
 PATCH_RADIUS = {1: 32.0, 2: 8.0}
 
 #: Peak bytes per particle (held ones included) while the operator is built: neighbour
@@ -54,7 +55,7 @@ PARTICLE_BYTES = 180.0
 LU_FILL = (0.6, 1.35)
 
 #: Nominal particle-steps per second (a step of every field at one particle; an RKL2
-#: stage and a Krylov vector count as one step), from the README's measurements.
+#: stage and a Krylov vector count as one step), from docs/estimates.md.
 RATE = {"euler": 5e7, "rkl2": 3e7, "krylov": 2e7, "trbdf2": 5e5}
 #: Particles per second of set-up: arrangement, neighbour search, operator, spectral bound.
 SETUP_RATE = 1.5e5

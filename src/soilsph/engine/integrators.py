@@ -224,11 +224,9 @@ class RKL2(Integrator):
     the stage count follows from the step and the spectral bound.
 
     With no step given, stability would allow any step, and accuracy sets it: at most 100
-    explicit limits, and at least ``steps_per_output`` steps in every output interval.
-    The limits alone left one step for the cylinder's first quarter day, and time errors
-    of 4e-2 for theta and 0.2 for w; 16 steps per interval keep them near 1e-4 and 1e-3
-    from the first output on (against Krylov, R/5 and R/10, 0.25 to 10 days), below the
-    spatial error at the paper's resolution.
+    explicit limits, and at least ``steps_per_output`` steps in every output interval, so
+    that the time error stays below the spatial error from the first output on (100
+    limits alone can make a short first interval a single step; docs/measurements.md).
     """
 
     name = "rkl2"

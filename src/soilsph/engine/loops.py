@@ -51,9 +51,9 @@ def apply_laplacian(indptr, indices, weights, diagonal, field, out):
 
 
 # Rows are summed with two interleaved accumulators (even and odd entries), then those
-# two: a single chain of dependent additions, not memory, limited the step when the
-# operator was in cache (12-19 % faster in cache, about 5 % at 1e6 particles, measured).
-# The order is fixed by the row alone, so the thread count still cannot change a bit.
+# two: with a single accumulator its chain of dependent additions, not memory, limits the
+# step while the operator is in cache (docs/measurements.md).  The order is fixed by the
+# row alone, so the thread count still cannot change a bit.
 _ONE = np.uint64(1)
 _TWO = np.uint64(2)
 
@@ -61,13 +61,9 @@ _TWO = np.uint64(2)
 # Each row first asks for the operator entries _AHEAD entries on (about ten rows), one
 # row's worth: 32 entries, 64-byte lines of 8 float64 weights or 16 column indices (with
 # float32 weights two of the four are repeats, which cost little).  The hardware
-# prefetcher alone left one core reading about half what a one-thread triad streams.
-# On one thread, best of 20 benchmark rounds, three runs before and four after: at 1e5
-# particles 51.6-51.8 -> 51.8-57.0 M particle-steps/s with float64 weights and
-# 50.8-51.9 -> 55.1-58.9 with float32; at 1e6 51.3-52.9 -> 50.1-54.2 and
-# 52.4-53.4 -> 56.7-59.8; at 1e4, where the operator stays in cache, 1-8 % slower.
-# 256 was the best of 64, 128, 256 and 384.  Skipped near the end, so every address
-# is a real element's.
+# prefetcher alone does not keep one core's stream of operator entries full once the
+# operator is out of cache; the distance is the best of those tried (docs/measurements.md).
+# Skipped near the end, so every address is a real element's.
 _AHEAD = np.uint64(256)
 _EIGHT = np.uint64(8)
 _SIXTEEN = np.uint64(16)

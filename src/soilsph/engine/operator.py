@@ -25,8 +25,8 @@ WEIGHT_PRECISIONS = {"float64": np.float64, "float32": np.float32}
 
 @dataclass(frozen=True)
 class Operator:
-    # Unsigned, so numba's loops skip the negative-index wraparound check on every
-    # access (a third of the step's time when measured).
+    # Unsigned, so numba's loops skip the negative-index wraparound check that a signed
+    # index costs on every access of the innermost loop.
     indptr: np.ndarray  # uint64 (n + 1,)
     indices: np.ndarray  # uint32 (nnz,), column of each off-diagonal entry
     weights: np.ndarray  # float64 or float32 (nnz,), V_j c_ij, 1/m^2
@@ -54,12 +54,11 @@ class Operator:
     def stored_as(self, precision: str) -> Operator:
         """This operator with its pair weights stored in ``precision`` (float64 or float32).
 
-        float32 weights cut the bytes a step streams by 28 % (358 to 258 per particle on
-        the cylinder at R/10; the weights are most of them).  Each row's rounding goes
-        into its float64 diagonal, so every row still sums to what was assembled and a
-        constant field stays exactly unchanged;
-        without that, the rounding acts as a small source that grows with run length
-        (4.5e-6 relative after 300 days at R/10, against 2.6e-8 with it).
+        float32 weights cut the bytes a step streams by about a quarter (the weights are
+        most of them), which pays once the operator is out of cache.  Each row's rounding
+        goes into its float64 diagonal, so every row still sums to what was assembled and
+        a constant field stays exactly unchanged; without that, the rounding would act as
+        a small source that grows with run length.
         """
         dtype = WEIGHT_PRECISIONS[precision]
         if self.weights.dtype == dtype:
@@ -129,7 +128,7 @@ def csr_from_pairs(n_inner: int, first, second, coefficient, volume, carrier, si
 
     The arrays are allocated here by NumPy, not inside numba, because NumPy asks Linux for
     transparent huge pages on large arrays: the step streams them with fewer TLB misses and
-    prefetch that is not cut at every 4 KiB page (10 % faster at 1e6 particles when measured).
+    prefetch that is not cut at every 4 KiB page.
     """
     indptr = np.zeros(n_inner + 1, dtype=np.uint64)
     diagonal = np.zeros(n_inner)

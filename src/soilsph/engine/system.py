@@ -46,9 +46,8 @@ def _lanczos_extreme(op: Operator, most: int = 3000, tolerance: float = 1e-3) ->
     An eigenvalue lies within |beta_k s_k| of the Ritz value (s_k: the last component of
     its Ritz vector), so their sum bounds the radius once the Ritz value is the extreme
     one; iteration stops when that bound is within ``tolerance`` (relative).  Gershgorin
-    caps the result.  Converging the Ritz value itself to 1e-12 took 840 applications
-    at 1e6 particles (17.5 s); this takes 110 (2.6 s) and lies 0.07 % above it, on the
-    safe side for a stable step.
+    caps the result.  This stops long before the Ritz value itself converges, and errs
+    above the radius, on the safe side for a stable step.
     """
     n = op.size
     bound = op.gershgorin_bound()

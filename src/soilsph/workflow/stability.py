@@ -119,7 +119,7 @@ def _steady_state(ds, sc):
     return e_t < 1e-2 and e_w < 1e-2, max(e_t, e_w), f"against the steady state: theta {e_t:.2e}, w {e_w:.2e}"
 
 
-#: The foundation's tolerances at R/10 (spatial error about 5e-3 for theta, 1e-2 for w),
+#: The accuracy tests' tolerances at R/10 (spatial error about 5e-3 for theta, 1e-2 for w),
 #: so a case passes only if the scheme adds no error of its own worth the name.
 ACCURATE = _error_vs_exact(1e-2, 2e-2)
 
