@@ -9,12 +9,13 @@ worktree's ``src`` first, then copies ``results/runs``, ``results/sweeps`` and
 ``results/accuracy`` to OUT.  ``compare`` matches files by relative path and compares
 every data variable and coordinate with ``np.array_equal`` (NaN equal to NaN) and every
 attribute except those that record the run rather than the result (wall times, threads,
-version, history).  A restructure that changes no number passes; anything else is listed.
+version, history); the stored scenario is compared as JSON, keys in any order.  A restructure that changes no number passes; anything else is listed.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import subprocess
@@ -71,7 +72,10 @@ def compare_files(a: Path, b: Path) -> list[str]:
                 problems.append(f"{name}: dims {da[name].dims} against {db[name].dims}")
         keys = (set(da.attrs) | set(db.attrs)) - RUN_RECORDS
         for key in sorted(keys):
-            if key not in da.attrs or key not in db.attrs or not _same(da.attrs[key], db.attrs[key]):
+            if key == "scenario" and key in da.attrs and key in db.attrs:  # the same JSON, keys in any order
+                if json.loads(da.attrs[key]) != json.loads(db.attrs[key]):
+                    problems.append("attribute scenario: a different scenario")
+            elif key not in da.attrs or key not in db.attrs or not _same(da.attrs[key], db.attrs[key]):
                 problems.append(f"attribute {key}: {da.attrs.get(key)!r:.60} against {db.attrs.get(key)!r:.60}")
     return problems
 
