@@ -116,6 +116,13 @@ def patch(scenario) -> tuple[float, float]:
     return float(rho), float(np.count_nonzero(coupling, axis=1).mean())
 
 
+def _stops(outputs, changes) -> np.ndarray:
+    """The times a stepping integrator lands on: the outputs and the load changes before
+    the last output, s."""
+    changes = np.asarray(changes, dtype=float)
+    return np.union1d(np.asarray(outputs, dtype=float), changes[changes < outputs[-1]])
+
+
 def _segments(outputs, step: float) -> tuple[np.ndarray, np.ndarray]:
     """Steps in each output interval, none longer than ``step``, and their length, s
     (as integrators._segments)."""
@@ -138,13 +145,14 @@ def estimate(scenario) -> Estimate:
     name = t.integrator
     if name == "krylov":
         growth = KRYLOV_GROWTH * math.sqrt(rho_l * diffusivity * t.outputs[-1]) + 32.0
-        settled = KRYLOV_SETTLED * math.sqrt(rho_l / scenario.slowest_rate(spacing))
+        slowest = scenario.slowest_rate(spacing)  # 0: insulated all round, no steady state
+        settled = KRYLOV_SETTLED * math.sqrt(rho_l / slowest) if slowest > 0 else math.inf
         step, steps = None, min(growth, settled, inner)
-        applications = 2.0 * steps  # two passes over the basis
+        applications = 2.0 * steps * scenario.independent_loads()  # two passes over each load's basis
     else:
         step = t.step if t.step is not None else _DEFAULT_STEP[name] * limit
         with np.errstate(all="ignore"):  # an absurd spacing gives inf and nan, which are refused
-            counts, lengths = _segments(t.outputs, step)
+            counts, lengths = _segments(_stops(t.outputs, scenario.change_points()), step)
             if name == "rkl2" and t.step is None:  # its default also keeps a few steps per output
                 gaps = counts * lengths
                 counts = np.maximum(counts, float(_RKL2_STEPS_PER_OUTPUT))
@@ -162,7 +170,7 @@ def estimate(scenario) -> Estimate:
     seconds = total / SETUP_RATE + inner * (steps if name == "trbdf2" else applications) / RATE[name]
     if name == "krylov":
         running += stored * KRYLOV_OUTPUT_BYTES + KRYLOV_BASIS_BYTES * steps * steps
-        seconds += KRYLOV_DENSE_SECONDS * steps * steps
+        seconds += KRYLOV_DENSE_SECONDS * steps * steps * scenario.independent_loads()
     if name == "trbdf2":
         factors = 2 if has_moisture and m.moisture_diffusivity != m.thermal_diffusivity else 1
         fill = LU_FILL[0] * neighbours * (inner ** LU_FILL[1] if inner < 1e200 else math.inf)

@@ -110,6 +110,9 @@ def _rise_on_grid(tau: float) -> np.ndarray:
 
 
 _EDGE_INDEX, _JOIN_INDEX = 200, 800  # rho = 1 and rho = 4 on the grid
+#: An image sum skips the distances where every value on the grid is below this share of
+#: the profile's largest: heat has not got that far.
+_NEGLIGIBLE = 1e-17
 _NEAR_STEP = 4.0 / 800
 _FAR_LOG_STEP = math.log(1e5 / 4.0) / 500
 
@@ -130,6 +133,9 @@ class _Profile:
         outer = CubicSpline(np.log(rho[j:]), values[j:])
         self.near = np.ascontiguousarray(np.concatenate([inner.c, middle.c], axis=1).T)  # (800, 4)
         self.far = np.ascontiguousarray(outer.c.T)  # (500, 4)
+        significant = np.flatnonzero(np.abs(values) > _NEGLIGIBLE * np.max(np.abs(values), initial=0.0))
+        #: Beyond this rho the profile is negligible (the grid's end: nowhere).
+        self.reach = float(rho[min(significant[-1] + 1, rho.size - 1)]) if significant.size else 0.0
 
     def __call__(self, rho: np.ndarray) -> np.ndarray:
         rho = np.asarray(rho, dtype=float)
@@ -162,14 +168,35 @@ def _profile_values(rho, near, far):
 
 
 @nb.njit(parallel=True, cache=True)
-def _profile_sum(x, y, image_x, image_y, image_sign, inv_radius, near, far, out):
-    """out[i] += sum over images m of sign[m] * profile(|p_i - image_m| / radius)."""
+def _profile_sum(x, y, image_x, image_y, image_sign, inv_radius, near, far, reach, out):
+    """out[p, i] += sum over images m of sign[m] * profile_p(|p_i - image_m| / radius), for
+    the profiles stacked in near (P, 800, 4) and far (P, 500, 4): they share each distance,
+    its logarithm and its piece, which cost more than a profile's cubic.  Distances from
+    ``reach`` (in radii) on add nothing."""
+    n_profiles = near.shape[0]
     for i in nb.prange(x.size):
-        acc = 0.0
         for m in range(image_x.size):
-            rho = math.hypot(x[i] - image_x[m], y[i] - image_y[m]) * inv_radius
-            acc += image_sign[m] * _profile_at(rho, near, far)
-        out[i] += acc
+            dx, dy = x[i] - image_x[m], y[i] - image_y[m]
+            rho = math.sqrt(dx * dx + dy * dy) * inv_radius
+            if rho >= reach:
+                continue
+            if rho < 4.0:
+                k = min(int(rho / _NEAR_STEP), near.shape[1] - 1)
+                u = rho - k * _NEAR_STEP
+                for p in range(n_profiles):
+                    c = near[p, k]
+                    out[p, i] += image_sign[m] * (((c[0] * u + c[1]) * u + c[2]) * u + c[3])
+            else:
+                v = math.log(rho / 4.0) / _FAR_LOG_STEP
+                k = int(v)
+                if k >= far.shape[1]:
+                    for p in range(n_profiles):
+                        out[p, i] = math.nan  # beyond the table: a caller's distance of 1e5 source radii
+                    continue
+                u = (v - k) * _FAR_LOG_STEP
+                for p in range(n_profiles):
+                    c = far[p, k]
+                    out[p, i] += image_sign[m] * (((c[0] * u + c[1]) * u + c[2]) * u + c[3])
 
 
 def disk_rise(r, t, *, radius, diffusivity, schedule: Schedule):
@@ -246,31 +273,36 @@ class Rectangle:
         return out
 
 
-def image_sum(x, y, x0: float, y0: float, rectangle: Rectangle, profile: _Profile, radius: float,
+def image_sum(x, y, x0: float, y0: float, rectangle: Rectangle, profiles: list[_Profile], radius: float,
               most_shells: int = 10000) -> np.ndarray:
-    """sum over the images (xi, yi, sign) of (x0, y0) of sign * profile(distance / radius).
+    """sum over the images (xi, yi, sign) of (x0, y0) of sign * profile(distance / radius),
+    for each of ``profiles`` (one row each).
 
     Shell by shell, until a whole shell adds less than IMAGE_TOLERANCE of the largest
-    total; its images lie beyond the diffusion length once that happens, so later shells
-    add less still.
+    total to every profile; its images lie beyond the diffusion length once that happens,
+    so later shells add less still.
     """
     x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
     shape = x.shape
     x, y = np.ascontiguousarray(x.ravel()), np.ascontiguousarray(y.ravel())
-    total = np.zeros(x.size)
-    part = np.empty(x.size)
+    near = np.ascontiguousarray(np.stack([p.near for p in profiles]))
+    far = np.ascontiguousarray(np.stack([p.far for p in profiles]))
+    reach = max(p.reach for p in profiles)
+    total = np.zeros((len(profiles), x.size))
+    part = np.empty_like(total)
     for n in range(most_shells):
         images = np.array(rectangle.shell(x0, y0, n), dtype=float).reshape(-1, 3)
         if not images.size:
-            return total.reshape(shape)
+            return total.reshape(-1, *shape)
         part[:] = 0.0
         _profile_sum(x, y, images[:, 0].copy(), images[:, 1].copy(), images[:, 2].copy(), 1.0 / radius,
-                     profile.near, profile.far, part)
+                     near, far, reach, part)
         if not np.all(np.isfinite(part)):
             raise ValueError("an image lies beyond the tabulated 1e5 source radii")
         total += part
-        if n > 0 and np.max(np.abs(part), initial=0.0) <= IMAGE_TOLERANCE * np.max(np.abs(total), initial=0.0):
-            return total.reshape(shape)
+        if n > 0 and np.all(np.max(np.abs(part), axis=1, initial=0.0)
+                            <= IMAGE_TOLERANCE * np.max(np.abs(total), axis=1, initial=0.0)):
+            return total.reshape(-1, *shape)
     raise ValueError(f"the image sum did not converge in {most_shells} shells")
 
 
@@ -282,38 +314,64 @@ class Source:
     schedule: Schedule
 
 
-def temperature_rise(x, y, t, *, sources, rectangle: Rectangle, diffusivity):
-    """theta(x, y, t), K, of ``sources`` (a sequence of Source) in ``rectangle``."""
-    total = np.zeros(np.broadcast(np.asarray(x), np.asarray(y)).shape)
+def temperature_rises(x, y, t, *, sources, rectangle: Rectangle, diffusivities) -> np.ndarray:
+    """theta(x, y, t), K, of ``sources`` (a sequence of Source) in ``rectangle``, one row
+    per diffusivity: one pass over each source's images serves them all."""
+    shape = np.broadcast(np.asarray(x), np.asarray(y)).shape
+    total = np.zeros((len(diffusivities), *shape))
     if t <= 0:
         return total
     for s in sources:
-        total += image_sum(x, y, s.x, s.y, rectangle, _scheduled_profile(s.radius, s.schedule, t, diffusivity),
-                           s.radius)
+        profiles = [_scheduled_profile(s.radius, s.schedule, t, k) for k in diffusivities]
+        total += image_sum(x, y, s.x, s.y, rectangle, profiles, s.radius)
     return total
+
+
+def temperature_rise(x, y, t, *, sources, rectangle: Rectangle, diffusivity):
+    """theta(x, y, t), K, of ``sources`` (a sequence of Source) in ``rectangle``."""
+    return temperature_rises(x, y, t, sources=sources, rectangle=rectangle, diffusivities=[diffusivity])[0]
+
+
+def rise_and_moisture_change(x, y, t, *, sources, rectangle: Rectangle, thermal_diffusivity, moisture_diffusivity,
+                             thermal_moisture_diffusivity):
+    """(theta, w) at (x, y, t): w from the same sums (the moisture identity holds term by
+    term), theta_lambda and theta_Dw from one pass over the images."""
+    from .coupling import moisture_from_temperature
+
+    rises = dict(zip((thermal_diffusivity, moisture_diffusivity), temperature_rises(
+        x, y, t, sources=sources, rectangle=rectangle, diffusivities=[thermal_diffusivity, moisture_diffusivity])))
+
+    def theta_of(k):  # the identity's limit lambda = D_w asks for other diffusivities
+        if k not in rises:
+            rises[k] = temperature_rise(x, y, t, sources=sources, rectangle=rectangle, diffusivity=k)
+        return rises[k]
+
+    w = moisture_from_temperature(theta_of, thermal_diffusivity=thermal_diffusivity,
+                                  moisture_diffusivity=moisture_diffusivity,
+                                  thermal_moisture_diffusivity=thermal_moisture_diffusivity)
+    return rises[thermal_diffusivity], w
 
 
 def moisture_change(x, y, t, *, sources, rectangle: Rectangle, thermal_diffusivity, moisture_diffusivity,
                     thermal_moisture_diffusivity):
     """w(x, y, t) from the same sums (the moisture identity holds term by term)."""
-    from .coupling import moisture_from_temperature
-
-    return moisture_from_temperature(
-        lambda k: temperature_rise(x, y, t, sources=sources, rectangle=rectangle, diffusivity=k),
-        thermal_diffusivity=thermal_diffusivity, moisture_diffusivity=moisture_diffusivity,
-        thermal_moisture_diffusivity=thermal_moisture_diffusivity)
+    return rise_and_moisture_change(x, y, t, sources=sources, rectangle=rectangle,
+                                    thermal_diffusivity=thermal_diffusivity, moisture_diffusivity=moisture_diffusivity,
+                                    thermal_moisture_diffusivity=thermal_moisture_diffusivity)[1]
 
 
-def disk_mean(field, source: Source, radial: int = 24, angular: int = 48) -> float:
+def disk_mean(field, source: Source, radial: int = 24, angular: int = 48):
     """The mean of ``field(x, y)`` over the source's disk, by Gauss-Legendre in r and the
-    trapezoid rule in angle (exact for the smooth field inside a disk to round-off)."""
+    trapezoid rule in angle (exact for the smooth field inside a disk to round-off).  A
+    field with leading axes (several fields at once) gives an array of means."""
     nodes, weights = np.polynomial.legendre.leggauss(radial)
     r = 0.5 * source.radius * (nodes + 1.0)
     w_r = 0.5 * source.radius * weights * r
     phi = 2 * np.pi * np.arange(angular) / angular
     rr, pp = np.meshgrid(r, phi, indexing="ij")
     values = field(source.x + rr * np.cos(pp), source.y + rr * np.sin(pp))
-    return float(np.sum(values * w_r[:, None]) * (2 * np.pi / angular) / (np.pi * source.radius**2))
+    mean = np.sum(values * w_r[:, None], axis=(-2, -1)) * (2 * np.pi / angular) / (np.pi * source.radius**2)
+    return float(mean) if mean.ndim == 0 else mean
 
 
 def kennelly_steady_rise(x, y, *, x0, y0, radius, strength, diffusivity):

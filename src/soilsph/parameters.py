@@ -7,11 +7,12 @@ each option has one home.
 
 from __future__ import annotations
 
-from typing import Annotated, ClassVar, Literal
+from typing import Annotated, ClassVar, Literal, Union
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 
 from .labels import shown
+from .schedule import Schedule
 
 KernelName = Literal["gaussian", "wendland_c2", "cubic_spline"]
 IntegratorName = Literal["euler", "trbdf2", "rkl2", "krylov"]
@@ -74,6 +75,20 @@ Duration = quantity(DURATION)
 Temperature = quantity(TEMPERATURE, open_low=True)
 Fraction = quantity((0.0, 1.0))
 SmoothingRatio = quantity((0.5, 4.0))
+#: A coordinate, m: either side of zero, as far as a length reaches.
+Position = quantity((-LENGTH[1], LENGTH[1]))
+#: A moment from the start, s: zero or a duration.
+Instant = quantity(DURATION, zero=True)
+
+
+def branch(name: str) -> str:
+    """The tag of one branch of a union.  Pydantic puts it in an error's location, where
+    the user wrote no such key; ``is_branch`` tells ``scenario`` to leave it out."""
+    return f"({name})"
+
+
+def is_branch(part: object) -> bool:
+    return isinstance(part, str) and part.startswith("(") and part.endswith(")")
 
 
 class Model(BaseModel):
@@ -127,6 +142,47 @@ class SourceBlock(Model):
         return getattr(self, self.size)
 
 
+class LoadSchedule(Model):
+    """A strength that steps at given times: ``[[t_start, strength], ...]``, the first
+    start 0 and the starts increasing, repeated every ``period`` when one is given."""
+
+    schedule: list[tuple[Instant, Strength]] = Field(
+        min_length=1, description="[[t_start (s), strength (K/s)], ...] from t_start = 0, starts increasing")
+    period: Duration | None = Field(None, description="s; the schedule repeats with this period (longer than its "
+                                                      "last start); absent: the last strength holds")
+
+    @model_validator(mode="after")
+    def _starts(self) -> "LoadSchedule":
+        starts = [start for start, _ in self.schedule]
+        if starts[0] != 0.0:
+            raise FieldProblem("schedule.0", f"the first piece must start at 0 s (got {shown(starts[0])} s)")
+        for k in range(1, len(starts)):
+            if starts[k] <= starts[k - 1]:
+                raise FieldProblem(f"schedule.{k}", f"starts must increase: {shown(starts[k])} s follows "
+                                                    f"{shown(starts[k - 1])} s")
+        if self.period is not None and self.period <= starts[-1]:
+            raise FieldProblem("period", f"{shown(self.period)} s is not longer than the schedule, whose last "
+                                         f"piece starts at {shown(starts[-1])} s")
+        return self
+
+    def as_schedule(self) -> Schedule:
+        return Schedule(tuple(t for t, _ in self.schedule), tuple(q for _, q in self.schedule), self.period)
+
+
+def _load_kind(value: object) -> str:
+    return branch("schedule" if isinstance(value, (dict, LoadSchedule)) else "number")
+
+
+#: A strength, K/s: one number for all time, or a schedule of them.
+Load = Annotated[Union[Annotated[Strength, Tag(branch("number"))], Annotated[LoadSchedule, Tag(branch("schedule"))]],
+                 Discriminator(_load_kind)]
+
+
+def load_schedule(load: float | LoadSchedule) -> Schedule:
+    """A ``Load`` as the engine's and the exact solutions' ``Schedule``."""
+    return load.as_schedule() if isinstance(load, LoadSchedule) else Schedule.constant(load)
+
+
 class DomainBlock(Model):
     """A scene's domain; each scene adds its size, the one field named by ``size``."""
 
@@ -154,6 +210,10 @@ class ParticleBlock(Model):
 class LineParticles(ParticleBlock):
     arrangement: Literal["line"] = "line"
     dimension: ClassVar[int] = 1
+
+
+EdgeKind = Literal["held", "insulated"]
+EDGE_DOC = "held: the soil at the edge stays at its initial state; insulated: no flux through it"
 
 
 class PlaneParticles(ParticleBlock):

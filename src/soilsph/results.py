@@ -37,10 +37,10 @@ def relative_errors(numeric: np.ndarray, reference: np.ndarray, volume: np.ndarr
     return float(l2), float(mx)
 
 
-def _particle_coords(parts: Particles) -> dict:
+def _particle_coords(sc: Scene, parts: Particles) -> dict:
     n = parts.n_inner
     pos = parts.position[:n]
-    coords = {"x": ("particle", pos[:, 0], attrs("x")), "r": ("particle", parts.radius[:n], attrs("r"))}
+    coords = {"x": ("particle", pos[:, 0], attrs("x")), **sc.result_coords(parts)}
     if parts.dim == 2:
         coords["y"] = ("particle", pos[:, 1], attrs("y"))
     return coords
@@ -48,9 +48,12 @@ def _particle_coords(parts: Particles) -> dict:
 
 def _particle_vars(parts: Particles) -> dict:
     n = parts.n_inner
+    fraction = parts.source_fraction
     return {
         "volume": (dims("volume"), parts.volume[:n], attrs("volume" if parts.dim == 2 else "volume_line")),
-        "source_fraction": (dims("source_fraction"), parts.source_fraction, attrs("source_fraction")),
+        # several sources: one row each
+        "source_fraction": (("source",) * (fraction.ndim - 1) + dims("source_fraction"), fraction,
+                            attrs("source_fraction")),
     }
 
 
@@ -66,7 +69,7 @@ def _provenance(sc: Scene) -> dict:
 def particle_dataset(scenario: Scene) -> xr.Dataset:
     """The domain's particles alone (positions, volumes, source shares): no run."""
     parts = scenario.build_particles()
-    ds = xr.Dataset(data_vars=_particle_vars(parts), coords=_particle_coords(parts))
+    ds = xr.Dataset(data_vars=_particle_vars(parts), coords=_particle_coords(scenario, parts))
     ds.attrs = global_attrs(**_provenance(scenario), title=f"soilsph {scenario.particles.arrangement} arrangement",
                             spacing_used=float(parts.spacing), particles=int(parts.n_inner))
     return ds
@@ -76,7 +79,7 @@ def dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) -
     sc, parts = engine.scenario, engine.particles
     n = parts.n_inner
     times = np.asarray(sc.time.outputs, dtype=float)
-    coords = {"time": ("time", times, attrs("time")), **_particle_coords(parts)}
+    coords = {"time": ("time", times, attrs("time")), **_particle_coords(sc, parts)}
     data = {
         "temperature": (dims("temperature"), sc.initial.temperature + theta, attrs("temperature")),
         **_particle_vars(parts),
@@ -111,6 +114,7 @@ def dataset(engine: Engine, integrator: Integrator, theta, w, solve_wall_time) -
         for column, norm in enumerate(ERROR_NORMS):
             name = error_name(field, norm)
             data[name] = (dims(name), errors[:, column], attrs(name, region=where))
+    data.update(sc.result_variables(parts, theta, w))
     ds = xr.Dataset(data_vars=data, coords=coords)
     ds.attrs = global_attrs(
         **_provenance(sc),

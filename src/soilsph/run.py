@@ -22,13 +22,14 @@ from .scenes import Scene
 
 def build_system(scenario: Scene, particles: Particles, op: Operator) -> LinearSystem:
     """The scenario's equations (9)-(10) on ``op``: its diffusivities and each particle's
-    share of the source."""
+    share of the source (and how it changes in time, where it does)."""
     m = scenario.material
     source = scenario.source_term(particles)
+    forcing = scenario.forcing(particles)
     if scenario.has_moisture:
         return LinearSystem(op, m.thermal_diffusivity, source, m.moisture_diffusivity,
-                            m.thermal_moisture_diffusivity)
-    return LinearSystem(op, m.thermal_diffusivity, source)
+                            m.thermal_moisture_diffusivity, forcing=forcing)
+    return LinearSystem(op, m.thermal_diffusivity, source, forcing=forcing)
 
 
 @dataclass

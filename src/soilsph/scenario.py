@@ -18,7 +18,7 @@ import yaml
 from pydantic import TypeAdapter, ValidationError
 
 from .labels import shown  # noqa: F401  (re-exported: messages print numbers the one way)
-from .parameters import FieldProblem
+from .parameters import FieldProblem, is_branch
 from .scenes import SCENES, Scenario, Scene
 
 
@@ -58,7 +58,7 @@ def _one_line(err: ValidationError) -> str:
     # bad value before a missing one.
     errors = sorted(err.errors(), key=lambda e: (e["type"] != "extra_forbidden", e["type"] == "missing"))
     first = errors[0]
-    loc = [str(p) for p in first["loc"]]
+    loc = [str(p) for p in first["loc"] if not is_branch(p)]
     scene = None
     if loc and loc[0] in SCENES:
         scene = loc.pop(0)  # the discriminator tag is not a field the user wrote

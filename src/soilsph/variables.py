@@ -13,13 +13,13 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class Variable:
     dims: tuple[str, ...]
-    units: str
+    units: str | None  # None: a label, which has no units (CF)
     long_name: str
     standard_name: str | None = None
     comment: str | None = None  # may name {region}: the error region, filled in per scene
 
     def attrs(self, **context: str) -> dict[str, str]:
-        out = {"units": self.units, "long_name": self.long_name}
+        out = {"long_name": self.long_name} if self.units is None else {"units": self.units, "long_name": self.long_name}
         if self.standard_name:
             out["standard_name"] = self.standard_name
         if self.comment:
@@ -58,6 +58,17 @@ def _error(field: str, symbol: str, norm: str) -> Variable:
                             "zero on every particle")
 
 
+def _source_mean(words: str, units: str, exact: bool) -> Variable:
+    """A field averaged over each source's disk, by the particles or by the exact solution."""
+    if exact:
+        return Variable(("time", "source"), units, f"{words} averaged over the source's disk by the exact solution",
+                        comment="soilsph.images: the image sums averaged over the disk by Gauss-Legendre in r and "
+                                "the trapezoid rule in angle")
+    return Variable(("time", "source"), units, f"{words} averaged over the source's disk",
+                    comment="sum_i V_i f_i u_i / sum_i V_i f_i over the particles i, V_i the particle volume and f_i "
+                            "its share of the source (source_fraction)")
+
+
 VARIABLES: dict[str, Variable] = {
     "time": Variable(("time",), "s", "time since the source was switched on", "time"),
     "x": Variable(("particle",), "m", "particle x position", "projection_x_coordinate"),
@@ -65,7 +76,9 @@ VARIABLES: dict[str, Variable] = {
     "r": Variable(("particle",), "m", "distance from the source centre"),
     "volume": Variable(("particle",), "m2", "particle volume: its share of the plane (area per unit depth)"),
     "volume_line": Variable(("particle",), "m", "particle volume: its share of the line (length)"),
-    "source_fraction": Variable(("particle",), "1", "fraction of the particle's source term that is switched on"),
+    "source": Variable(("source",), None, "source name"),
+    "source_fraction": Variable(("particle",), "1", "fraction of the particle's source term that is switched on",
+                                comment="with several sources (buried), one row per source: dims (source, particle)"),
     "temperature": Variable(("time", "particle"), "degC", "soil temperature, T0 + theta", "soil_temperature"),
     "moisture": Variable(("time", "particle"), "1", "volumetric water content, initial + w"),
     "moisture_inadmissible": Variable(
@@ -74,11 +87,20 @@ VARIABLES: dict[str, Variable] = {
     "temperature_exact": Variable(
         ("time", "particle"), "degC", "soil temperature by the exact solution at the particle, T0 + theta*",
         comment="soilsph.exact: the rod's unbounded line; the cylinder's disk held at its initial state "
-                "from the radius in attribute exact_boundary_radius"),
+                "from the radius in attribute exact_boundary_radius; soilsph.images: the buried sources' image "
+                "sums in their rectangle, Duhamel over each load's steps"),
     "moisture_exact": Variable(
         ("time", "particle"), "1", "volumetric water content by the exact solution at the particle, initial + w*",
         comment="soilsph.exact: the disk held at its initial state from the radius in attribute "
-                "exact_boundary_radius"),
+                "exact_boundary_radius; soilsph.images: the buried sources' image sums"),
+    **{f"source_{field}{suffix}": _source_mean(words, units, exact)
+       for field, words, units in (("temperature", "soil temperature", "degC"),
+                                   ("moisture", "volumetric water content", "1"))
+       for suffix, exact in (("", False), ("_exact", True))},
+    "source_temperature_error": Variable(
+        ("time", "source"), "1", "relative error of the source's mean temperature rise against the exact one",
+        comment="|Tbar - Tbar*| / |Tbar* - T0| from source_temperature (Tbar) and source_temperature_exact (Tbar*); "
+                "the numerator alone where Tbar* = T0"),
     **{error_name(field, norm): _error(field, symbol, norm)
        for field, symbol in (("temperature", "theta"), ("moisture", "w")) for norm in ERROR_NORMS},
 }

@@ -9,13 +9,14 @@ from typing import Annotated, Union
 from pydantic import Field
 
 from .base import Scene
+from .buried import Buried
 from .cylinder import Cylinder
 from .rod import Rod
 
 #: Every scene by its ``scene:`` tag.
-SCENES: dict[str, type[Scene]] = {"rod": Rod, "cylinder": Cylinder}
+SCENES: dict[str, type[Scene]] = {"rod": Rod, "cylinder": Cylinder, "buried": Buried}
 
 #: A scenario is one of the scenes, told apart by its ``scene`` key.
 Scenario = Annotated[Union[tuple(SCENES.values())], Field(discriminator="scene")]
 
-__all__ = ["SCENES", "Scenario", "Scene", "Rod", "Cylinder"]
+__all__ = ["SCENES", "Scenario", "Scene", "Rod", "Cylinder", "Buried"]

@@ -44,8 +44,13 @@ class Scene(Model):
         raise NotImplementedError
 
     def source_term(self, particles: geometry.Particles) -> np.ndarray:
-        """The constant source term at each domain particle, K/s."""
+        """The source term at each domain particle, K/s (with a forcing: at t = 0)."""
         return self.source.strength * particles.source_fraction
+
+    def forcing(self, particles: geometry.Particles):
+        """The source term as an ``engine.system.Forcing`` when it changes in time; None
+        when ``source_term`` holds for all time."""
+        return None
 
     # -- asked by the Dataset ----------------------------------------------------------
 
@@ -65,6 +70,18 @@ class Scene(Model):
         """Global attributes the scene's results carry beyond every run's."""
         return {}
 
+    def result_coords(self, particles: geometry.Particles) -> dict:
+        """Coordinates beyond x and y, as (dims, values, attrs): by default r, each
+        particle's distance from the source centre."""
+        from ..variables import attrs
+
+        return {"r": ("particle", particles.radius[: particles.n_inner], attrs("r"))}
+
+    def result_variables(self, particles: geometry.Particles, theta: np.ndarray, w: np.ndarray | None) -> dict:
+        """Variables beyond every run's, as (dims, values, attrs), from the rises theta
+        (K) and w at the output times (time x particle)."""
+        return {}
+
     # -- asked by the cost estimate, before any particle exists --------------------------
 
     def particle_counts(self, depth: float) -> tuple[float, float, float]:
@@ -80,6 +97,16 @@ class Scene(Model):
     def slowest_rate(self, spacing: float) -> float:
         """The lowest eigenvalue of -Laplacian on the domain as held, 1/m^2."""
         raise NotImplementedError
+
+    def independent_loads(self) -> int:
+        """Source patterns whose loads change apart in time: the Krylov integrator builds
+        one basis for each."""
+        return 1
+
+    def change_points(self) -> np.ndarray:
+        """The times before time.end at which a load changes, s: the stepping
+        integrators land on each."""
+        return np.empty(0)
 
 
 class ThermalScene(Scene):

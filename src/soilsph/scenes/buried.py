@@ -1,0 +1,302 @@
+"""Buried sources (issue 13): several disk sources at depth below a ground surface, each
+with a load that may change in time, heat and moisture, in a rectangle of soil whose
+edges are held at the initial state or insulated.
+
+The edges are mirrors (``engine.geometry.mirrored_rectangle``): each lies exactly on its
+declared line, and the exact solution is the image sum of ``soilsph.images`` over the
+same mirrors, with Duhamel's sum over each load's steps.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+from typing import Annotated, ClassVar, Literal
+
+import numpy as np
+from pydantic import BeforeValidator, Field, model_validator
+
+from ..engine import geometry
+from ..parameters import MAX_PARTICLES, MIN_SPACINGS_PER_SOURCE, EDGE_DOC, EdgeKind, FieldProblem, Length, Load, \
+    LoadSchedule, Model, ParticleBlock, Position, load_schedule, shown
+from .base import CoupledScene
+
+#: Schedules may repeat; beyond this many load changes before time.end a run lands on
+#: more change points (and a Krylov run superposes more shifted responses) than a
+#: scenario means.
+MAX_CHANGES = 1_000_000
+
+
+class BuriedSource(Model):
+    name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
+                      description="the source's label in results (letters, digits, _ . -)")
+    x: Position = Field(description="m, across the soil; 0 is the middle")
+    depth: Position = Field(description="m, of the centre below the surface")
+    radius: Length = Field(description="R, m")
+    strength: Load = Field(description="phi, K/s: a number, or {schedule: [[t_start, phi], ...], period: s}")
+
+    @property
+    def y(self) -> float:
+        return -self.depth
+
+    @property
+    def schedule(self):
+        """The strength as a ``soilsph.schedule.Schedule``."""
+        return load_schedule(self.strength)
+
+
+class BuriedDomain(Model):
+    half_width: Length = Field(description="m: the soil is -half_width <= x <= half_width")
+    depth: Length = Field(description="m: the soil is -depth <= y <= 0, the surface at y = 0")
+
+
+def _rectangular_only(value: object) -> object:
+    if isinstance(value, str) and value != "rectangular":
+        raise ValueError(f"{value} is not available in a buried scene: the rectangle's mirror edges need a square "
+                         "lattice of whole cells, and the staggered rows put particles on the side edges "
+                         "(the annular rings fit no rectangle); use rectangular")
+    return value
+
+
+class BuriedParticles(ParticleBlock):
+    arrangement: Annotated[Literal["rectangular"], BeforeValidator(_rectangular_only)] = Field(
+        "rectangular", description="rectangular: a square lattice of whole cells filling the rectangle")
+    dimension: ClassVar[int] = 2
+
+
+def _common_measure(a: float, b: float) -> float:
+    """The largest length that a and b are both whole multiples of (to 1e-9), m."""
+    fa, fb = (Fraction(v).limit_denominator(10**9) for v in (a, b))
+    return float(Fraction(math.gcd(fa.numerator * fb.denominator, fb.numerator * fa.denominator),
+                          fa.denominator * fb.denominator))
+
+
+def _whole(count: float) -> bool:
+    return round(count) >= 1 and abs(count - round(count)) <= 1e-9 * count
+
+
+def _nearest_spacings(measure: float, spacing: float) -> list[float]:
+    """The spacings measure / k nearest ``spacing``, one finer and one coarser, among those
+    a message can print exactly (four significant digits)."""
+    def printable(s):
+        return abs(float(shown(s)) / s - 1.0) < 1e-12
+
+    k0 = measure / spacing
+    finer = (measure / k for k in range(math.ceil(k0), math.ceil(k0) + 100000) if printable(measure / k))
+    coarser = (measure / k for k in range(math.floor(k0), max(0, math.floor(k0) - 100000), -1)
+               if printable(measure / k))
+    return [s for s in (next(coarser, None), next(finer, None)) if s is not None]
+
+
+class Buried(CoupledScene):
+    """Several disk sources below a ground surface, with loads that change in time."""
+
+    scene: Literal["buried"]
+    surface: EdgeKind = Field(description=f"the edge y = 0. {EDGE_DOC}")
+    domain: BuriedDomain
+    sides: EdgeKind = Field(description=f"the edges x = -+half_width and y = -depth. {EDGE_DOC}")
+    sources: list[BuriedSource] = Field(min_length=1, max_length=100)
+    particles: BuriedParticles
+
+    # -- checks ----------------------------------------------------------------------------
+
+    @model_validator(mode="after")
+    def _sources_fit(self):
+        d = self.domain
+        for k, s in enumerate(self.sources):
+            where = f"sources.{k}"
+            if s.depth <= 0:
+                raise FieldProblem(f"{where}.depth", f"{shown(s.depth)} m puts {s.name} at or above the surface: "
+                                                     "depth is measured down from it and must be positive")
+            if s.depth < s.radius:
+                raise FieldProblem(f"{where}.depth", f"{s.name} (radius {shown(s.radius)} m) crosses the surface: "
+                                                     f"its depth must be at least {shown(s.radius, 'up')} m")
+            if s.depth + s.radius > d.depth:
+                raise FieldProblem(f"{where}.depth", f"{s.name} reaches below domain.depth = {shown(d.depth)} m: "
+                                                     f"its depth must be at most {shown(d.depth - s.radius, 'down')} m")
+            if abs(s.x) + s.radius > d.half_width:
+                raise FieldProblem(f"{where}.x", f"{s.name} (radius {shown(s.radius)} m) crosses a side edge: "
+                                                 f"|x| must be at most {shown(d.half_width - s.radius, 'down')} m")
+            for j, other in enumerate(self.sources[:k]):
+                if s.name == other.name:
+                    raise FieldProblem(f"{where}.name", f"{s.name} is already the name of sources.{j}")
+                gap = math.hypot(s.x - other.x, s.depth - other.depth)
+                if gap < (s.radius + other.radius) * (1 - 1e-12):
+                    raise FieldProblem(where, f"{s.name} overlaps sources.{j} ({other.name}): their centres are "
+                                              f"{shown(gap)} m apart, less than the sum of their radii "
+                                              f"{shown(s.radius + other.radius)} m")
+            if isinstance(s.strength, LoadSchedule) and s.strength.period is not None:
+                changes = len(s.strength.schedule) * self.time.end / s.strength.period
+                if changes > MAX_CHANGES:
+                    raise FieldProblem(f"{where}.strength.period", f"the load changes about {shown(changes)} times "
+                                       f"before time.end, more than {MAX_CHANGES:.0e}")
+        return self
+
+    @model_validator(mode="after")
+    def _particles_fit(self):
+        p, d = self.particles, self.domain
+        width, spacing = 2.0 * d.half_width, p.spacing
+        if not (_whole(width / spacing) and _whole(d.depth / spacing)):
+            measure = _common_measure(width, d.depth)
+            nearest = " or ".join(shown(s) for s in _nearest_spacings(measure, spacing))
+            raise FieldProblem("particles.spacing", (
+                f"{shown(spacing)} m does not fill the soil (2 * half_width = {shown(width)} m by depth = "
+                f"{shown(d.depth)} m) with whole cells ({shown(width / spacing)} by {shown(d.depth / spacing)}): "
+                f"the spacing must be {shown(measure)} m / k for a whole number k" + (f", e.g. {nearest} m" if nearest
+                                                                                        else "")))
+        smallest = min(self.sources, key=lambda s: s.radius)
+        if 2.0 * smallest.radius < MIN_SPACINGS_PER_SOURCE * spacing:
+            k = self.sources.index(smallest)
+            raise FieldProblem("particles.spacing", (
+                f"sources.{k} ({smallest.name}, diameter {shown(2.0 * smallest.radius)} m) is not resolved by "
+                f"particles.spacing = {shown(spacing)} m: the spacing must be at most "
+                f"{shown(2.0 * smallest.radius / MIN_SPACINGS_PER_SOURCE, 'down')} m"))
+        reach = self.far_depth()
+        for name, size in (("domain.half_width", width), ("domain.depth", d.depth)):
+            if size < reach:  # images of images would be needed
+                raise FieldProblem(name, f"the soil is {shown(size)} m across, less than the kernel's reach "
+                                         f"{shown(reach)} m")
+        count = width * d.depth / spacing / spacing
+        if count > MAX_PARTICLES:
+            raise FieldProblem("particles.spacing", f"particles.spacing = {shown(spacing)} m fills the rectangle with "
+                                                    f"about {shown(count)} particles, more than the operator can "
+                                                    f"index ({MAX_PARTICLES:.3g})")
+        return self
+
+    # -- what the rest asks ----------------------------------------------------------------
+
+    @property
+    def source_width(self) -> float:
+        """The length the sources are resolved against: the smallest radius, m."""
+        return min(s.radius for s in self.sources)
+
+    source_symbol: ClassVar[str] = "R"
+
+    def edge_signs(self) -> dict[str, float]:
+        from ..images import EDGE_SIGN  # here, not above: it loads scipy and numba
+
+        side = EDGE_SIGN[self.sides]
+        return {"top": EDGE_SIGN[self.surface], "bottom": side, "left": side, "right": side}
+
+    def build_particles(self) -> geometry.Particles:
+        d = self.domain
+        return geometry.mirrored_rectangle(self.particles.spacing, d.half_width, d.depth, self.far_depth(),
+                                           self.edge_signs(), [(s.x, s.y, s.radius) for s in self.sources],
+                                           "volume_fraction")
+
+    def _loads(self, particles) -> tuple[list, list]:
+        """(patterns, schedules): the sources grouped by schedule, so that the Krylov
+        integrator builds one basis per distinct load, not per source; a constant
+        strength goes into its pattern, with the unit schedule."""
+        from ..schedule import Schedule
+
+        groups: dict = {}
+        for s, fraction in zip(self.sources, particles.source_fraction):
+            schedule = s.schedule
+            if schedule.is_constant:
+                fraction, schedule = schedule.strengths[0] * fraction, Schedule.constant(1.0)
+            groups[schedule] = groups.get(schedule, 0.0) + fraction
+        return list(groups.values()), list(groups)
+
+    def forcing(self, particles):
+        patterns, schedules = self._loads(particles)
+        if len(schedules) == 1 and schedules[0].is_constant:
+            return None
+        from ..engine.system import Forcing
+
+        return Forcing(np.array(patterns), tuple(schedules))
+
+    def source_term(self, particles):
+        forcing = self.forcing(particles)
+        if forcing is None:
+            return self._loads(particles)[0][0]
+        return forcing.rate(0.0, np.zeros(particles.n_inner))
+
+    def independent_loads(self) -> int:
+        from ..schedule import Schedule
+
+        return len({Schedule.constant(1.0) if s.schedule.is_constant else s.schedule for s in self.sources})
+
+    def change_points(self) -> np.ndarray:
+        return np.unique(np.concatenate([s.schedule.change_points(0.0, self.time.end) for s in self.sources]))
+
+    # -- the exact solution ----------------------------------------------------------------
+
+    def _exact(self):
+        from .. import images  # here, not above: it loads scipy and numba
+
+        d = self.domain
+        rectangle = images.Rectangle(d.half_width, d.depth, self.surface, self.sides)
+        sources = [images.Source(s.x, s.y, s.radius, s.schedule) for s in self.sources]
+        return images, rectangle, sources
+
+    def exact_solution(self, x, y, t: float):
+        """Exact theta (K) and w at (x, y), m, at time t: the image sums of every source."""
+        images, rectangle, sources = self._exact()
+        m = self.material
+        return images.rise_and_moisture_change(
+            x, y, t, sources=sources, rectangle=rectangle, thermal_diffusivity=m.thermal_diffusivity,
+            moisture_diffusivity=m.moisture_diffusivity, thermal_moisture_diffusivity=m.thermal_moisture_diffusivity)
+
+    def exact_fields(self, particles, t):
+        pos = particles.position[: particles.n_inner]
+        return self.exact_solution(pos[:, 0], pos[:, 1], t)
+
+    def exact_source_means(self, t: float) -> np.ndarray:
+        """The exact theta (K, row 0) and w (row 1) averaged over each source's disk at
+        time t, (2, sources)."""
+        images, _, sources = self._exact()
+        return np.array([images.disk_mean(lambda x, y: np.array(self.exact_solution(x, y, t)), s)
+                         for s in sources]).T
+
+    def error_region(self, particles):
+        return np.ones(particles.n_inner, dtype=bool)
+
+    def error_region_label(self) -> str:
+        d = self.domain
+        return f"the whole soil, |x| <= {d.half_width:g} m and -{d.depth:g} m <= y <= 0"
+
+    # -- the Dataset's extras --------------------------------------------------------------
+
+    def result_coords(self, particles) -> dict:
+        from ..variables import attrs
+
+        return {"source": ("source", [s.name for s in self.sources], attrs("source"))}
+
+    def result_variables(self, particles, theta, w) -> dict:
+        """Each source's mean temperature and water content over its disk, numerical (the
+        particles weighted by volume and their share of the disk) and exact, and the
+        relative error of the mean temperature rise."""
+        from ..variables import attrs, dims
+
+        n = particles.n_inner
+        share = particles.volume[:n] * particles.source_fraction
+        share = share / share.sum(axis=1, keepdims=True)
+        exact = np.array([self.exact_source_means(t) for t in self.time.outputs])  # (time, 2, source)
+        theta_mean, theta_exact = theta @ share.T, exact[:, 0]
+        t0, w0 = self.initial.temperature, self.initial.moisture
+        error = np.abs(theta_mean - theta_exact) / np.where(theta_exact != 0, np.abs(theta_exact), 1.0)
+        out = {"source_temperature": t0 + theta_mean, "source_temperature_exact": t0 + theta_exact,
+               "source_temperature_error": error,
+               "source_moisture": w0 + w @ share.T, "source_moisture_exact": w0 + exact[:, 1]}
+        return {name: (dims(name), values, attrs(name)) for name, values in out.items()}
+
+    # -- the cost estimate -----------------------------------------------------------------
+
+    def particle_counts(self, depth):
+        d, spacing = self.domain, self.particles.spacing
+        nx, ny = round(2.0 * d.half_width / spacing), round(d.depth / spacing)
+        rows = min(max(0, math.ceil(depth - 0.5)), nx, ny)  # cell centres within the reach of an edge
+        return float(nx * ny), float(2 * rows * (nx + ny) + 4 * rows * rows), spacing
+
+    def patch(self, spacing, radius, depth):
+        return geometry.rectangular(spacing, radius, depth, spacing, "centre")
+
+    def slowest_rate(self, spacing):
+        """Per axis, (pi / L)^2 between two held edges, (pi / 2L)^2 between a held and an
+        insulated one, and 0 between two insulated ones (no steady state)."""
+        d = self.domain
+        across = (math.pi / (2.0 * d.half_width)) ** 2 if self.sides == "held" else 0.0
+        kinds = {self.surface, self.sides}
+        down = {1: (math.pi / d.depth) ** 2 if "held" in kinds else 0.0, 2: (math.pi / (2.0 * d.depth)) ** 2}
+        return across + down[len(kinds)]
