@@ -7,9 +7,11 @@ each option has one home.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, ClassVar, Literal, Union
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Discriminator, Field, Tag, model_serializer, \
+    model_validator
 
 from .labels import shown
 from .schedule import Schedule
@@ -32,6 +34,9 @@ THERMAL_MOISTURE_DIFFUSIVITY = (1e-20, 1e3)  # m^2/(s K); zero is allowed too
 STRENGTH = (1e-15, 1e6)  # K/s; zero is allowed too
 DURATION = (1e-9, 1e12)  # s: a nanosecond to 30,000 years
 TEMPERATURE = (-273.15, 1e4)  # degC: above absolute zero, far above any soil mineral's melting point
+CONDUCTIVITY = (1e-6, 1e6)  # W/(m K): aerogel is 1e-2, copper 4e2
+HEAT_CAPACITY = (1e-3, 1e10)  # J/(m^3 K), volumetric: soils are about 1e6 to 4e6
+POWER = (1e-15, 1e12)  # W/m of a source's length (W/m^2 of the rod's cross-section); zero is allowed too
 
 #: The operator stores each neighbour's column as uint32.
 MAX_PARTICLES = 2**32
@@ -74,6 +79,9 @@ Strength = quantity(STRENGTH, zero=True)
 Duration = quantity(DURATION)
 Temperature = quantity(TEMPERATURE, open_low=True)
 Fraction = quantity((0.0, 1.0))
+Conductivity = quantity(CONDUCTIVITY)
+HeatCapacity = quantity(HEAT_CAPACITY)
+Power = quantity(POWER, zero=True)
 SmoothingRatio = quantity((0.5, 4.0))
 #: A coordinate, m: either side of zero, as far as a length reaches.
 Position = quantity((-LENGTH[1], LENGTH[1]))
@@ -104,8 +112,125 @@ RULE_DOC = (
 )
 
 
-class ThermalMaterial(Model):
-    thermal_diffusivity: Diffusivity = Field(description="lambda, m^2/s")
+def _is_number(value: object) -> bool:
+    """A positive finite number as given (a huge int is not: its own field refuses it)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value)) and value > 0
+    except OverflowError:
+        return False
+
+
+def _agree(a: float, b: float) -> bool:
+    return math.isclose(a, b, rel_tol=1e-12, abs_tol=0.0)
+
+
+#: The alternatives a block records only where they are known.
+_ALTERNATIVES = ("conductivity", "heat_capacity", "power")
+
+
+class WithAlternatives(Model):
+    """A block with alternative forms of one quantity: an alternative that is not known
+    (None) is left out of the stored scenario, so a file written before they existed
+    reads the same."""
+
+    @model_serializer(mode="wrap")
+    def _known(self, handler):
+        return {k: v for k, v in handler(self).items() if v is not None or k not in _ALTERNATIVES}
+
+
+class ThermalMaterial(WithAlternatives):
+    thermal_diffusivity: Diffusivity = Field(
+        description="lambda, m^2/s; or give conductivity and heat_capacity, and lambda is their ratio")
+    conductivity: Conductivity | None = Field(None, description="k, W/(m K): with heat_capacity, instead of "
+                                                                "thermal_diffusivity")
+    heat_capacity: HeatCapacity | None = Field(None, description="C, volumetric, J/(m^3 K): with conductivity; it "
+                                                                 "also turns a source's power into its strength")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _one_form(cls, data):
+        """thermal_diffusivity alone, or conductivity with heat_capacity (lambda = k / C);
+        all three only where they agree, as a stored scenario records them."""
+        if not isinstance(data, dict) or (data.get("conductivity") is None and data.get("heat_capacity") is None):
+            return data
+        k, c, lam = (data.get(name) for name in ("conductivity", "heat_capacity", "thermal_diffusivity"))
+        if k is None or c is None:
+            raise FieldProblem("heat_capacity" if c is None else "conductivity",
+                               "conductivity and heat_capacity come together (thermal_diffusivity = conductivity / "
+                               "heat_capacity): give both, or thermal_diffusivity alone")
+        if not (_is_number(k) and _is_number(c)):
+            return data  # the fields say what is wrong with them
+        ratio = k / c
+        if lam is None:
+            if not DIFFUSIVITY[0] <= ratio <= DIFFUSIVITY[1]:
+                raise FieldProblem("conductivity", f"conductivity / heat_capacity = {shown(ratio)} m^2/s is no "
+                                                   f"thermal diffusivity ({DIFFUSIVITY[0]:g} to {DIFFUSIVITY[1]:g} "
+                                                   "m^2/s)")
+            return {**data, "thermal_diffusivity": ratio}
+        if _is_number(lam) and not _agree(lam, ratio):
+            raise FieldProblem("thermal_diffusivity", f"give thermal_diffusivity or conductivity with heat_capacity, "
+                                                      f"not both: {shown(lam)} m^2/s differs from conductivity / "
+                                                      f"heat_capacity = {shown(ratio)} m^2/s")
+        return data
+
+
+def _scaled(load: object, factor: float) -> object | None:
+    """A strength or power (a number, or {schedule, period}) times ``factor``; None when
+    it is not one (its own field then says why)."""
+    if _is_number(load) or load == 0:
+        return load * factor
+    if isinstance(load, dict) and isinstance(load.get("schedule"), list):
+        pieces = load["schedule"]
+        if all(isinstance(p, (list, tuple)) and len(p) == 2 and (_is_number(p[1]) or p[1] == 0) for p in pieces):
+            return {**load, "schedule": [[t, q * factor] for t, q in pieces]}
+    return None
+
+
+def _same_load(a: object, b: object) -> bool:
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.get("period") == b.get("period") and len(a["schedule"]) == len(b["schedule"]) and all(
+            p[0] == q[0] and _agree(p[1], q[1]) for p, q in zip(a["schedule"], b["schedule"]))
+    return not isinstance(a, dict) and not isinstance(b, dict) and _agree(a, b)
+
+
+def _largest(load: object) -> float:
+    return max(q for _, q in load["schedule"]) if isinstance(load, dict) else load
+
+
+def power_and_strength(source: object, material: object, area: float | None) -> object:
+    """A source block (as given) with its strength from its power, or its power from its
+    strength, where the material's heat capacity and the source's ``area`` (m^2 per metre
+    of length; m on a line) are known: strength = power / (heat_capacity * area).  Both
+    given must agree.  A value that is not a number is left to its own field."""
+    if not isinstance(source, dict) or not isinstance(material, dict) or area is None:
+        return source
+    power, strength = source.get("power"), source.get("strength")
+    capacity = material.get("heat_capacity")
+    if not _is_number(capacity):
+        if power is not None:
+            raise FieldProblem("power", "a power needs material.heat_capacity (with material.conductivity) to be a "
+                                        "strength: give the soil that way, or give strength in K/s")
+        return source
+    per_strength = capacity * area  # W/m per K/s
+    if power is None:
+        derived = None if strength is None else _scaled(strength, per_strength)
+        if derived is None or _largest(derived) > POWER[1]:  # a power it cannot record
+            return source
+        return {**source, "power": derived}
+    derived, given = _scaled(power, 1.0 / per_strength), _scaled(strength, 1.0)
+    if derived is None or (strength is not None and given is None):
+        return source
+    if _largest(derived) > STRENGTH[1]:
+        raise FieldProblem("power", f"power / (heat_capacity x area) = {shown(_largest(derived))} K/s, more than "
+                                    f"{STRENGTH[1]:g} K/s")
+    if strength is None:
+        return {**source, "strength": derived}
+    if not _same_load(given, derived):
+        raise FieldProblem("power", "give strength or power, not both: power / (heat_capacity x area) differs from "
+                                    "strength")
+    return source
 
 
 class CoupledMaterial(ThermalMaterial):
@@ -121,11 +246,16 @@ class CoupledInitial(ThermalInitial):
     moisture: Fraction = Field(description="initial volumetric water content")
 
 
-class SourceBlock(Model):
+POWER_DOC = ("W per metre of the source's length (per m^2 of the rod's cross-section), instead of strength: "
+             "strength = power / (material.heat_capacity x the source's area)")
+
+
+class SourceBlock(WithAlternatives):
     """A source's strength and how particles share it; each scene adds its size, the one
     field named by ``size``, which a sweep's ``spacing_ratio`` divides."""
 
-    strength: Strength = Field(description="phi, K/s")
+    strength: Strength = Field(description="phi, K/s; or give power")
+    power: Power | None = Field(None, description=POWER_DOC)
     rule: SourceRule = Field("volume_fraction", description=RULE_DOC)
 
     #: The size field's name, and its symbol in labels (R/10: the spacing is a tenth of R).
@@ -140,6 +270,21 @@ class SourceBlock(Model):
     def width(self) -> float:
         """The size, m."""
         return getattr(self, self.size)
+
+    @classmethod
+    def area(cls, size: object) -> float | None:
+        """The source's area for a size as given (m^2; a length, m, on a line), None
+        when the size is not a number."""
+        return cls.area_of(size) if _is_number(size) else None
+
+    @staticmethod
+    def area_of(size: float) -> float:
+        raise NotImplementedError
+
+
+def disk_area(radius: object) -> float | None:
+    """pi R^2, m^2, for a radius as given; None when it is not a number."""
+    return math.pi * radius * radius if _is_number(radius) else None
 
 
 class LoadSchedule(Model):
@@ -169,6 +314,13 @@ class LoadSchedule(Model):
         return Schedule(tuple(t for t, _ in self.schedule), tuple(q for _, q in self.schedule), self.period)
 
 
+class PowerSchedule(LoadSchedule):
+    """A power that steps at given times, as ``LoadSchedule``."""
+
+    schedule: list[tuple[Instant, Power]] = Field(
+        min_length=1, description="[[t_start (s), power (W/m)], ...] from t_start = 0, starts increasing")
+
+
 def _load_kind(value: object) -> str:
     return branch("schedule" if isinstance(value, (dict, LoadSchedule)) else "number")
 
@@ -176,6 +328,9 @@ def _load_kind(value: object) -> str:
 #: A strength, K/s: one number for all time, or a schedule of them.
 Load = Annotated[Union[Annotated[Strength, Tag(branch("number"))], Annotated[LoadSchedule, Tag(branch("schedule"))]],
                  Discriminator(_load_kind)]
+#: A power, W/m, as a Load.
+PowerLoad = Annotated[Union[Annotated[Power, Tag(branch("number"))],
+                            Annotated[PowerSchedule, Tag(branch("schedule"))]], Discriminator(_load_kind)]
 
 
 def load_schedule(load: float | LoadSchedule) -> Schedule:

@@ -16,7 +16,24 @@ from pydantic import model_validator
 from ..engine import geometry
 from ..engine.kernels import reach
 from ..parameters import MAX_PARTICLES, MIN_SPACINGS_PER_SOURCE, CoupledInitial, CoupledMaterial, FieldProblem, \
-    Model, ThermalInitial, ThermalMaterial, Time, shown
+    Model, ThermalInitial, ThermalMaterial, Time, power_and_strength, shown
+
+
+def powers_as_strengths(data: object, key: str, area_of) -> object:
+    """A scene as given, each source block under ``key`` (one, or a list) with its
+    strength from its power or its power from its strength (``power_and_strength``);
+    ``area_of(block)`` is the block's area, or None where its size is not a number."""
+    if not isinstance(data, dict) or key not in data:
+        return data
+    many = isinstance(data[key], list)
+    blocks = []
+    for k, block in enumerate(data[key] if many else [data[key]]):
+        try:
+            blocks.append(power_and_strength(block, data.get("material"),
+                                             area_of(block) if isinstance(block, dict) else None))
+        except FieldProblem as problem:
+            raise FieldProblem(f"{key}.{k}.{problem.field}" if many else f"{key}.{problem.field}", str(problem)) from None
+    return {**data, key: blocks if many else blocks[0]}
 
 
 class Scene(Model):
@@ -142,6 +159,12 @@ class OneSource:
 
     def domain_particles(self) -> float:
         raise NotImplementedError
+
+    @model_validator(mode="before")
+    @classmethod
+    def _power(cls, data):
+        block = cls.model_fields["source"].annotation
+        return powers_as_strengths(data, "source", lambda given: block.area(given.get(block.size)))
 
     @model_validator(mode="after")
     def _source_fits(self):

@@ -17,9 +17,10 @@ import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
 
 from ..engine import geometry
-from ..parameters import MAX_PARTICLES, MIN_SPACINGS_PER_SOURCE, EDGE_DOC, EdgeKind, FieldProblem, Length, Load, \
-    LoadSchedule, Model, ParticleBlock, Position, load_schedule, shown
-from .base import CoupledScene
+from ..parameters import MAX_PARTICLES, MIN_SPACINGS_PER_SOURCE, EDGE_DOC, POWER_DOC, EdgeKind, FieldProblem, \
+    Length, Load, LoadSchedule, Model, ParticleBlock, Position, PowerLoad, WithAlternatives, disk_area, load_schedule, \
+    shown
+from .base import CoupledScene, powers_as_strengths
 
 #: Schedules may repeat; beyond this many load changes before time.end a run lands on
 #: more change points (and a Krylov run superposes more shifted responses) than a
@@ -27,13 +28,15 @@ from .base import CoupledScene
 MAX_CHANGES = 1_000_000
 
 
-class BuriedSource(Model):
+class BuriedSource(WithAlternatives):
     name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
                       description="the source's label in results (letters, digits, _ . -)")
     x: Position = Field(description="m, across the soil; 0 is the middle")
     depth: Position = Field(description="m, of the centre below the surface")
     radius: Length = Field(description="R, m")
-    strength: Load = Field(description="phi, K/s: a number, or {schedule: [[t_start, phi], ...], period: s}")
+    strength: Load = Field(description="phi, K/s: a number, or {schedule: [[t_start, phi], ...], period: s}; "
+                                        "or give power")
+    power: PowerLoad | None = Field(None, description=f"{POWER_DOC}; a number or a schedule, as strength")
 
     @property
     def y(self) -> float:
@@ -99,6 +102,11 @@ class Buried(CoupledScene):
     particles: BuriedParticles
 
     # -- checks ----------------------------------------------------------------------------
+
+    @model_validator(mode="before")
+    @classmethod
+    def _powers(cls, data):
+        return powers_as_strengths(data, "sources", lambda given: disk_area(given.get("radius")))
 
     @model_validator(mode="after")
     def _sources_fit(self):

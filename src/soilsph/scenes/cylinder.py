@@ -24,6 +24,10 @@ class CylinderSource(SourceBlock):
 
     size, symbol, extent = "radius", "R", "diameter 2 * radius"
 
+    @staticmethod
+    def area_of(size):
+        return math.pi * size * size
+
 
 class CylinderDomain(DomainBlock):
     radius: Length = Field(description="m; beyond it the soil stays at its initial state")

@@ -23,6 +23,10 @@ class RodSource(SourceBlock):
 
     size, symbol, extent = "half_width", "a", "width 2 * half_width"
 
+    @staticmethod
+    def area_of(size):
+        return 2.0 * size  # m: a line's source is a length
+
 
 class RodDomain(DomainBlock):
     half_length: Length = Field(description="m; beyond +-half_length the line stays at T0")
