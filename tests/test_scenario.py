@@ -11,7 +11,7 @@ from soilsph.scenario import json_schema, read_yaml, scenario_from_json, shown
 from conftest import SCENES, cylinder, rod, scene_dict
 
 
-@pytest.mark.parametrize("name", ["rod", "cylinder"])
+@pytest.mark.parametrize("name", ["rod", "cylinder", "buried"])
 def test_repository_scenes_validate_and_round_trip_through_json(name):
     sc = load_scenario(SCENES / f"{name}.yaml")
     assert sc.scene == name
@@ -297,6 +297,16 @@ def test_bad_overrides_give_one_line_naming_the_file_and_the_override(override, 
 def test_overrides_read_numbers_as_yaml_1_2():
     sc = load_scenario(SCENES / "rod.yaml", ["time.step=1e-4", "particles.spacing=1e-2"])
     assert (sc.time.step, sc.particles.spacing) == (1e-4, 1e-2)
+
+
+def test_overrides_number_a_lists_entries():
+    sc = load_scenario(SCENES / "buried.yaml", ["sources.1.radius=0.04", "sources.2.strength=1e-3"])
+    assert (sc.sources[1].radius, sc.sources[2].strength) == (0.04, 1e-3)
+    for override, reason in (("sources.3.radius=0.04", r"3 is not an entry of the list \(0 to 2\)"),
+                             ("sources.first.radius=0.04", "first is not an entry"),
+                             ("sources.0.name.x=1", "name is not a section")):
+        with pytest.raises(ScenarioError, match=reason):
+            load_scenario(SCENES / "buried.yaml", [override])
 
 
 @pytest.mark.parametrize("text, reason", [

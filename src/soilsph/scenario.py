@@ -259,8 +259,18 @@ def read_yaml(path: str | Path) -> dict:
     return data
 
 
+def _entry(node: dict | list, key: str, item: str) -> tuple[dict | list, str | int]:
+    """Where ``key`` points in ``node``: a mapping's key, or a list's index (``sources.1``)."""
+    if isinstance(node, list):
+        if not (key.isdigit() and int(key) < len(node)):
+            raise ScenarioError(f"override {item!r}: {key} is not an entry of the list (0 to {len(node) - 1})")
+        return node, int(key)
+    return node, key
+
+
 def apply_overrides(data: dict, overrides: list[str]) -> dict:
-    """Apply ``section.key=value`` overrides (value parsed as YAML) to a scenario mapping."""
+    """Apply ``section.key=value`` overrides (value parsed as YAML) to a scenario mapping;
+    a list's entries are numbered, ``sources.1.radius=0.1``."""
     out = copy.deepcopy(data)
     for item in overrides:
         path, sep, raw = item.partition("=")
@@ -269,10 +279,12 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
             raise ScenarioError(f"override {item!r}: expected section.key=value")
         node = out
         for key in keys[:-1]:
-            node = node.setdefault(key, {})
-            if not isinstance(node, dict):
+            parent, at = _entry(node, key, item)
+            node = parent[at] if isinstance(parent, list) else parent.setdefault(at, {})
+            if not isinstance(node, (dict, list)):
                 raise ScenarioError(f"override {item!r}: {key} is not a section")
-        node[keys[-1]] = _load_yaml(raw, f"override {item!r}")
+        parent, at = _entry(node, keys[-1], item)
+        parent[at] = _load_yaml(raw, f"override {item!r}")
     return out
 
 
