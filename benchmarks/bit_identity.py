@@ -32,6 +32,11 @@ RUN_RECORDS = {"setup_wall_time", "solve_wall_time", "threads", "software_versio
 TARGETS = ["results/runs/rod.nc", "results/runs/cylinder.nc", "results/accuracy/rod.nc",
            "results/accuracy/cylinder.nc"]
 KEPT = ["results/runs", "results/sweeps", "results/accuracy"]
+#: Attributes holding a scenario as JSON.
+SCENARIOS = {"scenario", "base_scenario"}
+#: Metadata the restructure adds (it describes the other attributes); its absence from
+#: the older file is not a difference in the results.
+ADDED = {"attribute_units"}
 
 
 def run(rev: str, out: Path) -> None:
@@ -72,9 +77,11 @@ def compare_files(a: Path, b: Path) -> list[str]:
                 problems.append(f"{name}: dims {da[name].dims} against {db[name].dims}")
         keys = (set(da.attrs) | set(db.attrs)) - RUN_RECORDS
         for key in sorted(keys):
-            if key == "scenario" and key in da.attrs and key in db.attrs:  # the same JSON, keys in any order
+            if key in SCENARIOS and key in da.attrs and key in db.attrs:  # the same JSON, keys in any order
                 if json.loads(da.attrs[key]) != json.loads(db.attrs[key]):
-                    problems.append("attribute scenario: a different scenario")
+                    problems.append(f"attribute {key}: a different scenario")
+            elif key in ADDED and key not in da.attrs:
+                continue
             elif key not in da.attrs or key not in db.attrs or not _same(da.attrs[key], db.attrs[key]):
                 problems.append(f"attribute {key}: {da.attrs.get(key)!r:.60} against {db.attrs.get(key)!r:.60}")
     return problems
