@@ -143,11 +143,12 @@ def euler_heat(indptr, indices, weights, diagonal, diffusivity, source, dt, n_st
 
 
 @nb.njit(parallel=True, cache=True)
-def euler_coupled(indptr, indices, weights, diagonal, thermal, moisture, cross, source, dt, n_steps,
+def euler_coupled(indptr, indices, weights, diagonal, lam, d_w, d_t, source, dt, n_steps,
                   theta, w, work_theta, work_w):
     """n_steps explicit Euler steps of the paper's (9)-(10), in place.
 
-    theta' = thermal L theta + source;  w' = cross L theta + moisture L w.
+    theta' = lam L theta + source;  w' = d_t L theta + d_w L w, with lam, d_w and d_t the
+    thermal, moisture and thermal-moisture diffusivities.
     One pass over the operator serves both fields; buffers swap instead of copying.
     """
     n = diagonal.size
@@ -155,13 +156,13 @@ def euler_coupled(indptr, indices, weights, diagonal, thermal, moisture, cross, 
         if half % 2 == 0:
             for i in nb.prange(n):
                 lt, lw = _row_sums(indptr, indices, weights, diagonal, theta, w, i)
-                work_theta[i] = theta[i] + dt * (thermal * lt + source[i])
-                work_w[i] = w[i] + dt * (cross * lt + moisture * lw)
+                work_theta[i] = theta[i] + dt * (lam * lt + source[i])
+                work_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
         else:
             for i in nb.prange(n):
                 lt, lw = _row_sums(indptr, indices, weights, diagonal, work_theta, work_w, i)
-                theta[i] = work_theta[i] + dt * (thermal * lt + source[i])
-                w[i] = work_w[i] + dt * (cross * lt + moisture * lw)
+                theta[i] = work_theta[i] + dt * (lam * lt + source[i])
+                w[i] = work_w[i] + dt * (d_t * lt + d_w * lw)
     if n_steps % 2 == 1:
         theta[:] = work_theta
         w[:] = work_w
