@@ -417,6 +417,87 @@ def error_profiles(*run_ncs, output) -> None:
         _save(fig, output)
 
 
+# -- the buried scene -----------------------------------------------------------------------
+
+
+def _buried_frame(ax, sc) -> None:
+    """The soil's outline, the ground surface (thick, at y = 0) and every source's circle."""
+    w, d = sc.domain.half_width, sc.domain.depth
+    ax.add_patch(Rectangle((-w, -d), 2 * w, d, fill=False, edgecolor="0.4", linewidth=0.8))
+    ax.plot([-w, w], [0.0, 0.0], color="#8c510a", linewidth=2.5, solid_capstyle="butt")
+    for src in sc.sources:
+        ax.add_patch(Circle((src.x, -src.depth), src.radius, fill=False, edgecolor="white", linewidth=1.0))
+    ax.set_aspect("equal")
+    ax.set_xlim(-w, w)
+    ax.set_ylim(-d, 0.05 * d)
+    ax.grid(False)
+
+
+def buried_maps(run_nc, output) -> None:
+    """Temperature and water content over the soil at up to three output times, with the
+    surface, the sources and the zone where the water content left [0, 1]."""
+    ds, sc = _open(run_nc)
+    x, y = ds.x.values, ds.y.values
+    picks = _pick_times(ds.time.values, most=3)
+    fields = [("temperature", "temperature (°C)", "inferno")]
+    if "moisture" in ds:
+        fields.append(("moisture", "volumetric water content (–)", "BrBG"))
+    with matplotlib.style.context(STYLE):
+        fig = Figure(figsize=(3.4 * len(picks) + 1.2, 3.0 * len(fields) + 0.8), layout="constrained")
+        axes = np.atleast_2d(fig.subplots(len(fields), len(picks), sharex=True, sharey=True, squeeze=False))
+        for row, (name, label, cmap) in zip(axes, fields):
+            values = ds[name].values[picks]
+            levels = np.linspace(values.min(), values.max(), 21) if values.max() > values.min() else 21
+            for ax, k, v in zip(row, picks, values):
+                filled = ax.tricontourf(x, y, v, levels=levels, cmap=cmap)
+                if name == "moisture" and ds.moisture_inadmissible.values[k].any():
+                    ax.tricontourf(x, y, ds.moisture_inadmissible.values[k].astype(float), levels=[0.5, 1.5],
+                                   colors="none", hatches=["////"])
+                    ax.tricontour(x, y, ds.moisture_inadmissible.values[k].astype(float), levels=[0.5],
+                                  colors="red", linewidths=0.8)
+                _buried_frame(ax, sc)
+                ax.set_title(f"{name}, t = {format_time(float(ds.time.values[k]))}", fontsize=9)
+            fig.colorbar(filled, ax=list(row), label=label, shrink=0.9)
+            row[0].set_ylabel("y (m), ground surface at 0")
+        for ax in axes[-1]:
+            ax.set_xlabel("x (m)")
+        note = (" Red outline, hatched: water content outside [0, 1] (moisture_inadmissible)."
+                if "moisture" in ds and ds.moisture_inadmissible.values.any() else "")
+        fig.suptitle(f"Buried sources: surface {sc.surface}, sides {sc.sides}; "
+                     f"{len(sc.sources)} sources (white circles), spacing {ds.attrs['spacing_used']:g} m.{note}",
+                     fontsize=9)
+        _save(fig, output)
+
+
+def buried_sources(run_nc, output) -> None:
+    """Each source's mean temperature against time: SPH markers, exact lines, and below
+    their difference relative to the source's largest rise."""
+    ds, sc = _open(run_nc)
+    times = ds.time.values
+    seconds, _, unit_name = time_unit(times)
+    t0 = sc.initial.temperature
+    with matplotlib.style.context(STYLE):
+        fig = Figure(figsize=(7.0, 5.6))
+        top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
+        for j, name in enumerate(ds.source.values):
+            sph = ds.source_temperature.values[:, j]
+            exact = ds.source_temperature_exact.values[:, j]
+            line, = top.plot(times / seconds, exact, "-")
+            top.plot(times / seconds, sph, "o", mfc="none", color=line.get_color(), label=str(name))
+            rise = max(np.abs(exact - t0).max(), 1e-300)
+            bottom.plot(times / seconds, (sph - exact) / rise, "-", color=line.get_color())
+        top.plot([], [], "k-", label="exact (lines)")
+        top.plot([], [], "ko", mfc="none", label="SPH (markers)")
+        top.set_ylabel("mean temperature over the source (°C)")
+        top.set_title(f"Source temperatures, SPH against the exact image solution\n"
+                      f"surface {sc.surface}, sides {sc.sides}, spacing {ds.attrs['spacing_used']:g} m, "
+                      f"{ds.attrs['integrator']}", fontsize=9)
+        _legend_right(top)
+        bottom.set_xlabel(f"time since the sources were switched on ({unit_name})")
+        bottom.set_ylabel("(SPH − exact) / largest rise")
+        _save(fig, output)
+
+
 FIGURES = {
     "fig02": arrangement,
     "fig03": arrangement,
@@ -429,4 +510,6 @@ FIGURES = {
     "work_precision": work_precision,
     "convergence": convergence,
     "error_profiles": error_profiles,
+    "buried_maps": buried_maps,
+    "buried_sources": buried_sources,
 }
