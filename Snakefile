@@ -59,7 +59,7 @@ rule all:
 
 rule run_scene:
     input:
-        "config/scenes/{scene}.yaml",
+        CFG.scene_file("{scene}"),
     output:
         "results/runs/{scene}.nc",
     threads: 2
@@ -75,7 +75,7 @@ rule run_scene:
 
 rule arrangement:
     input:
-        f"config/scenes/{CFG.arrangement_figures.base}.yaml",
+        CFG.scene_file(CFG.arrangement_figures.base),
     output:
         "results/arrangements/{arrangement}.nc",
     params:
@@ -142,7 +142,7 @@ rule figure_cylinder:
 
 rule sweep_point:
     input:
-        lambda w: f"config/scenes/{SWEEPS[w.sweep]['base']}.yaml",
+        lambda w: CFG.scene_file(SWEEPS[w.sweep]["base"]),
     output:
         "results/sweeps/{sweep}/{point}/result.nc",
     params:

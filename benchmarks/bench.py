@@ -71,8 +71,9 @@ def step_bytes(n: int, nnz: int, weight_bytes: int) -> int:
 
 def _scenario(target: int):
     from soilsph.scenario import load_scenario
+    from soilsph.workflow.config import scene_file
 
-    scene = Path(__file__).resolve().parents[1] / "config" / "scenes" / "cylinder.yaml"
+    scene = scene_file(Path(__file__).resolve().parents[1], "cylinder")
     spacing = load_scenario(scene).source.radius / SPACING_RATIO
     radius = spacing * math.sqrt(target / math.pi)
     return load_scenario(scene, [f"particles.spacing={spacing}", f"domain.radius={radius}"])

@@ -10,9 +10,9 @@ from pathlib import Path
 
 from soilsph import load_scenario, simulate
 from soilsph.simulate import Engine
+from soilsph.workflow.config import scene_file
 
-ROOT = Path(__file__).resolve().parents[1]
-SCENE = ROOT / "config" / "scenes" / "cylinder.yaml"
+SCENE = scene_file(Path(__file__).resolve().parents[1], "cylinder")
 R20 = ["particles.spacing=0.025"]
 
 

@@ -13,8 +13,9 @@ import numpy as np
 from soilsph import load_scenario
 from soilsph.engine.integrators import euler_steps
 from soilsph.simulate import Engine
+from soilsph.workflow.config import scene_file
 
-SCENE = Path(__file__).resolve().parents[1] / "config" / "scenes" / "cylinder.yaml"
+SCENE = scene_file(Path(__file__).resolve().parents[1], "cylinder")
 sizes = [int(x) for x in os.environ.get("SIZES", "3000 10000 100000 300000").split()]
 engines = {}
 for n in sizes:

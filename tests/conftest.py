@@ -14,9 +14,10 @@ import yaml
 
 from soilsph import parse_scenario
 from soilsph.scenario import read_yaml
+from soilsph.workflow.config import scene_file
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = ROOT / "config" / "scenes"
+SCENES = scene_file(ROOT, "rod").parent
 
 
 def scene_dict(name: str) -> dict:
@@ -62,15 +63,14 @@ def reduced_workflow(work: Path) -> Path:
     """Copy config/ into ``work``, shrunk so that every rule still runs but each job takes
     seconds: coarse scenes, two resolutions per sweep, one day, no catalogue."""
     shutil.copytree(ROOT / "config", work / "config")
-    scenes = work / "config" / "scenes"
-    rod = read_yaml(scenes / "rod.yaml")
+    rod = read_yaml(scene_file(work, "rod"))
     rod["particles"]["spacing"] = 0.02
     rod["time"].pop("step")
-    (scenes / "rod.yaml").write_text(yaml.safe_dump(rod))
-    cyl = read_yaml(scenes / "cylinder.yaml")
+    scene_file(work, "rod").write_text(yaml.safe_dump(rod))
+    cyl = read_yaml(scene_file(work, "cylinder"))
     cyl["particles"]["spacing"] = 0.1
     cyl["domain"]["radius"] = 2.0
-    (scenes / "cylinder.yaml").write_text(yaml.safe_dump(cyl))
+    scene_file(work, "cylinder").write_text(yaml.safe_dump(cyl))
     cfg = read_yaml(work / "config" / "config.yaml")
     small = cfg["sweep_sets"]["small"]
     small["cylinder"]["fixed"]["domain.radius"] = 1.5

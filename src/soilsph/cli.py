@@ -118,8 +118,9 @@ def _sweep(args) -> tuple[dict, Path]:
     """The sweep that ``sweep-run`` or ``sweep-gather`` names, and its base scene file."""
     from .workflow.config import load_config
 
-    sweep = load_config(args.config, args.atlas).sweep(args.sweep).model_dump()
-    return sweep, Path(args.config).parent / "scenes" / f"{sweep['base']}.yaml"
+    cfg = load_config(args.config, args.atlas)
+    sweep = cfg.sweep(args.sweep).model_dump()
+    return sweep, cfg.scene_file(sweep["base"])
 
 
 def _paths(args) -> tuple[list[str], list[str]]:

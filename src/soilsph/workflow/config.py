@@ -5,12 +5,20 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator
 
 from ..scenario import ScenarioError, read_yaml, yaml12_number
 from .sweeps import PARAMETERS
 
 SweepParameter = Literal[tuple(PARAMETERS)]  # type: ignore[valid-type]
+
+#: Where the scene files live, below the project's folder (the one that holds config/).
+SCENES = Path("config") / "scenes"
+
+
+def scene_file(root: str | Path, name: str) -> Path:
+    """The file of the scene ``name`` in the project at ``root``."""
+    return Path(root) / SCENES / f"{name}.yaml"
 
 
 class _Model(BaseModel):
@@ -51,6 +59,10 @@ class PipelineConfig(_Model):
     atlas: str = Field("small", description="which entry of sweep_sets the pipeline runs")
     sweep_sets: dict[str, dict[str, Sweep]] = Field(default_factory=dict)
     stability_report: bool = True
+    _root: Path = PrivateAttr(Path("."))
+
+    def scene_file(self, name: str) -> Path:
+        return scene_file(self._root, name)
 
     @property
     def sweeps(self) -> dict[str, Sweep]:
@@ -71,13 +83,13 @@ def validate_config(data: dict, root: str | Path = ".") -> PipelineConfig:
         first = err.errors()[0]
         where = ".".join(map(str, first["loc"]))
         raise ScenarioError(f"config: {where}: {first['msg'].removeprefix('Value error, ')}") from None
-    root = Path(root)
+    cfg._root = Path(root)
     named = set(cfg.scenes) | {cfg.rod_scene, cfg.cylinder_scene, cfg.arrangement_figures.base}
     named |= {s.base for sweeps in cfg.sweep_sets.values() for s in sweeps.values()}
     cfg.sweeps  # noqa: B018  (checks the selected set exists)
     for scene in named:
-        if not (root / "config" / "scenes" / f"{scene}.yaml").is_file():
-            raise ScenarioError(f"config: scene {scene!r} has no file config/scenes/{scene}.yaml")
+        if not cfg.scene_file(scene).is_file():
+            raise ScenarioError(f"config: scene {scene!r} has no file {scene_file('', scene)}")
     return cfg
 
 
