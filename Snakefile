@@ -2,9 +2,6 @@
 # Every rule is one soilsph command; the science lives in the package.  Generated files
 # go under results/ only.  See the README for the cluster profile (config/slurm).
 
-import pandas as pd
-from snakemake.utils import Paramspace
-
 from soilsph.workflow import sweeps
 from soilsph.workflow.config import validate_config
 
@@ -13,11 +10,11 @@ configfile: "config/config.yaml"
 
 
 CFG = validate_config(config)
-SWEEPS = {name: sweep.model_dump() for name, sweep in CFG.sweeps.items()}
-SPACES = {
-    name: Paramspace(pd.DataFrame(sweeps.points(sweep)), filename_params="*", filename_sep="/")
-    for name, sweep in SWEEPS.items()
-}
+SWEEPS = CFG.sweeps
+# Each point's folder, name~value/name~value (Snakemake's Paramspace pattern).  sweep-point
+# writes the point (its values and scenario) there as point.json, which the run and the
+# gather read.
+POINTS = {name: [sweeps.point_name(p) for p in sweeps.points(sweep)] for name, sweep in SWEEPS.items()}
 ARRANGEMENT_FIGURE = {"rectangular": "02", "staggered": "03", "annular": "04"}
 CYLINDER_FIGURES = ["fig07_temperature_profiles", "fig08_moisture_profiles",
                     "fig09_temperature_histories", "fig10_moisture_histories"]
@@ -27,9 +24,9 @@ def both(stem):
     return [f"results/figures/{stem}.png", f"results/figures/{stem}.pdf"]
 
 
-def sweep_points(sweep):
-    return expand("results/sweeps/{sweep}/{point}/result.nc", sweep=sweep,
-                  point=SPACES[sweep].instance_patterns)
+def sweep_files(sweep, name):
+    """One file of each point of ``sweep``: its point file or its result."""
+    return expand("results/sweeps/{sweep}/{point}/{name}", sweep=sweep, point=POINTS[sweep], name=name)
 
 
 def profile_points(wildcards):
@@ -43,6 +40,10 @@ wildcard_constraints:
     scene="[^/]+",
     sweep="[^/]+",
     arrangement="rectangular|staggered|annular",
+
+
+localrules:
+    sweep_point_file,  # a file of a few lines: not worth a cluster job
 
 
 rule all:
@@ -140,14 +141,29 @@ rule figure_cylinder:
         "soilsph figure fig{wildcards.number} {input} -o {output.png} 2> {log}"
 
 
+rule sweep_point_file:
+    input:
+        lambda w: CFG.scene_file(SWEEPS[w.sweep].base),
+    output:
+        "results/sweeps/{sweep}/{point}/point.json",
+    params:
+        fixed=lambda w: SWEEPS[w.sweep].fixed,
+        atlas=CFG.atlas,
+    threads: 1
+    conda:
+        "config/envs/soilsph.yaml"
+    log:
+        "results/logs/sweeps/{sweep}/{point}.point.log",
+    shell:
+        "soilsph sweep-point config/config.yaml --atlas {params.atlas} {wildcards.sweep} '{wildcards.point}' "
+        "-o {output} 2> {log}"
+
+
 rule sweep_point:
     input:
-        lambda w: CFG.scene_file(SWEEPS[w.sweep]["base"]),
+        "results/sweeps/{sweep}/{point}/point.json",
     output:
         "results/sweeps/{sweep}/{point}/result.nc",
-    params:
-        fixed=lambda w: SWEEPS[w.sweep].get("fixed", {}),
-        atlas=CFG.atlas,
     threads: 1  # one thread per job: wall times compare, and two points run at once
     resources:
         mem_mb=4000,
@@ -159,13 +175,13 @@ rule sweep_point:
     benchmark:
         "results/benchmarks/sweeps/{sweep}/{point}.tsv"
     shell:
-        "soilsph sweep-run config/config.yaml --atlas {params.atlas} --threads {threads} "
-        "{wildcards.sweep} '{wildcards.point}' -o {output} 2> {log}"
+        "soilsph sweep-run {input} -o {output} --threads {threads} 2> {log}"
 
 
 rule gather_sweep:
     input:
-        lambda w: sweep_points(w.sweep),
+        points=lambda w: sweep_files(w.sweep, "point.json"),
+        results=lambda w: sweep_files(w.sweep, "result.nc"),
     output:
         nc="results/accuracy/{sweep}.nc",
         csv="results/accuracy/{sweep}.csv",
@@ -178,8 +194,9 @@ rule gather_sweep:
     log:
         "results/logs/gather_{sweep}.log",
     shell:
-        "soilsph sweep-gather config/config.yaml --atlas {params.atlas} {wildcards.sweep} {input} "
-        "--nc {output.nc} --csv {output.csv} --md {output.md} 2> {log}"
+        "soilsph sweep-gather config/config.yaml --atlas {params.atlas} {wildcards.sweep} "
+        "--points {input.points} --results {input.results} --nc {output.nc} --csv {output.csv} --md {output.md} "
+        "2> {log}"
 
 
 rule figure_atlas:

@@ -150,14 +150,75 @@ def config_copy(tmp_path):
     (None, ["sphere", "x~1"], "sweep 'sphere' is not one of ['cylinder', 'rod']"),
     ("atlas: full\n", ["rod", "x~1"], "atlas: duplicate key at line"),
     ("stray: 1\n", ["rod", "x~1"], "stray: Extra inputs"),
+    (("[25, 50, 100, 200]", "[25, 0.5]"), ["rod", "spacing_ratio~0.5/rule~centre/operator~corrected"],
+     "rod.yaml at spacing_ratio~0.5/rule~centre/operator~corrected: particles.spacing: the source"),
 ])
 def test_bad_sweep_input_exits_2_with_one_line(config_copy, tmp_path, capsys, edit, args, phrase):
-    if edit:
+    if isinstance(edit, tuple):
+        config_copy.write_text(config_copy.read_text().replace(*edit))
+    elif edit:
         config_copy.write_text(config_copy.read_text() + edit)
-    out = tmp_path / "point.nc"
-    assert main(["sweep-run", str(config_copy), *args, "-o", str(out)]) == 2
+    out = tmp_path / "point.json"
+    assert main(["sweep-point", str(config_copy), *args, "-o", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and phrase in err and not out.exists()
+
+
+@pytest.fixture
+def rod_point(tmp_path):
+    """A point file of the repository's rod sweep (not run here)."""
+    from soilsph.workflow.config import load_config
+
+    from soilsph.workflow.sweeps import write_point
+
+    return write_point(load_config(CONFIG).sweep_point("rod", ROD_POINT), tmp_path / "point.json")
+
+
+@pytest.mark.parametrize("case", ["not JSON", "binary", "invalid scenario", "unknown parameter", "no scenario"])
+def test_a_bad_point_file_exits_2_with_one_line_and_no_result(rod_point, tmp_path, capsys, case):
+    from test_sweeps import write_bad_point
+
+    from soilsph.workflow.sweeps import read_point
+
+    path, phrase = write_bad_point(tmp_path / "bad.json", [read_point(rod_point)], case)
+    out = tmp_path / "result.nc"
+    assert main(["sweep-run", str(path), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"soilsph: {path}: ") and phrase in err and not out.exists()
+    assert main(["sweep-run", str(tmp_path / "missing.json"), "-o", str(out)]) == 2
+    assert "missing.json: cannot read the file (No such file or directory)" in capsys.readouterr().err
+
+
+def test_a_point_goes_from_the_config_to_its_file_its_run_and_the_table(config_copy, tmp_path, capsys):
+    cfg = yaml.safe_load(config_copy.read_text())
+    cfg["sweep_sets"]["small"]["rod"] = {"base": "rod", "fixed": {"time.end": 0.2, "time.outputs": [0.2]}, "vary": {
+        "spacing_ratio": [10, 20.0], "rule": ["volume_fraction", "centre"], "operator": ["brookshaw", "corrected"]}}
+    write_yaml(config_copy, cfg)
+    from soilsph.workflow.config import load_config
+    from soilsph.workflow.sweeps import read_point
+
+    cfg = load_config(config_copy)
+    names = [p.name for p in cfg.sweep_points("rod")][::7]  # the first and the last
+    points, results = [], []
+    for name in names:
+        points.append(tmp_path / name / "point.json")
+        results.append(tmp_path / name / "result.nc")
+        assert main(["sweep-point", str(config_copy), "rod", name, "-o", str(points[-1])]) == 0
+        assert read_point(points[-1]) == cfg.sweep_point("rod", name)
+        assert main(["sweep-run", str(points[-1]), "-o", str(results[-1]), "--threads", "1"]) == 0
+    tables = [str(tmp_path / f"rod.{ext}") for ext in ("nc", "csv", "md")]
+    assert main(["sweep-gather", str(config_copy), "rod", "--points", *map(str, points), "--results",
+                 *map(str, results), "--nc", tables[0], "--csv", tables[1], "--md", tables[2]]) == 0
+    assert capsys.readouterr().err == ""
+    with xr.open_dataset(tables[0]) as ds:
+        assert list(ds.spacing_ratio.values) == [10, 20] and ds.steps.notnull().sum() == 2
+    header, *rows = [line.split(",") for line in (tmp_path / "rod.csv").read_text().splitlines()]
+    rows = [dict(zip(header, row)) for row in rows]
+    assert [(float(r["spacing_ratio"]), r["rule"], r["operator"]) for r in rows] == [
+        (10, "volume_fraction", "brookshaw"), (20, "centre", "corrected")]
+    assert main(["sweep-gather", str(config_copy), "rod", "--points", str(points[0]), "--results",
+                 str(results[1]), "--nc", tables[0], "--csv", tables[1], "--md", tables[2]]) == 2
+    assert f"{results[1]}: not the run of the point {names[0]!r}" in capsys.readouterr().err
 
 
 def test_config_numbers_read_alike_by_snakemake_and_the_package(config_copy):
@@ -168,10 +229,10 @@ def test_config_numbers_read_alike_by_snakemake_and_the_package(config_copy):
 
     text = config_copy.read_text().replace("spacing_ratio: [25, 50, 100, 200]", "spacing_ratio: [25, 5e1]")
     config_copy.write_text(text)
-    by_snakemake = validate_config(yaml.safe_load(text), config_copy.parent.parent).sweep("rod").model_dump()
-    by_package = load_config(config_copy).sweep("rod").model_dump()
+    by_snakemake = validate_config(yaml.safe_load(text), config_copy.parent.parent).sweep("rod")
+    by_package = load_config(config_copy).sweep("rod")
     assert [point_name(p) for p in points(by_snakemake)] == [point_name(p) for p in points(by_package)]
-    assert by_package["vary"]["spacing_ratio"] == [25, 50.0]
+    assert by_package.vary["spacing_ratio"] == [25, 50.0]
 
 
 def test_validate_and_schema(capsys):
@@ -211,11 +272,12 @@ ROD_POINT = "spacing_ratio~25/rule~volume_fraction/operator~brookshaw"
 
 def commands(tmp_path, scenario, result):
     """Every output option, and a command line with OUT where that output goes."""
-    gather = ["sweep-gather", str(CONFIG), "rod", str(result)]
+    gather = ["sweep-gather", str(CONFIG), "rod", "--points", str(tmp_path / "point.json"), "--results", str(result)]
     return {
         "run -o": ["run", str(scenario), "-o", "OUT"],
         "particles -o": ["particles", str(scenario), "-o", "OUT"],
-        "sweep-run -o": ["sweep-run", str(CONFIG), "rod", ROD_POINT, "-o", "OUT"],
+        "sweep-point -o": ["sweep-point", str(CONFIG), "rod", ROD_POINT, "-o", "OUT"],
+        "sweep-run -o": ["sweep-run", str(tmp_path / "point.json"), "-o", "OUT"],
         "sweep-gather --nc": gather + ["--nc", "OUT", "--csv", str(tmp_path / "t.csv"), "--md", str(tmp_path / "t.md")],
         "sweep-gather --csv": gather + ["--nc", str(tmp_path / "t.nc"), "--csv", "OUT", "--md", str(tmp_path / "t.md")],
         "sweep-gather --md": gather + ["--nc", str(tmp_path / "t.nc"), "--csv", str(tmp_path / "t.csv"), "--md", "OUT"],
@@ -249,18 +311,19 @@ def no_command_runs(monkeypatch):
     def refuse(args):
         raise AssertionError("the command ran")
 
-    for name in ("_run", "_particles", "_sweep_run", "_sweep_gather", "_figure"):
+    for name in ("_run", "_particles", "_sweep_point", "_sweep_run", "_sweep_gather", "_figure"):
         monkeypatch.setattr(cli, name, refuse)
 
 
 @pytest.mark.parametrize("case", BAD_OUTPUTS)
-@pytest.mark.parametrize("option", ["run -o", "particles -o", "sweep-run -o", "sweep-gather --nc",
+@pytest.mark.parametrize("option", ["run -o", "particles -o", "sweep-point -o", "sweep-run -o", "sweep-gather --nc",
                                     "sweep-gather --csv", "sweep-gather --md", "figure -o"])
 def test_an_output_that_cannot_be_written_is_refused_before_the_command(
-        option, case, small_rod, result_file, tmp_path, capsys, no_command_runs):
+        option, case, small_rod, rod_point, result_file, tmp_path, capsys, no_command_runs):
     make, reason = BAD_OUTPUTS[case]
-    own = {"sweep-run -o": CONFIG, "sweep-gather --nc": result_file, "sweep-gather --csv": result_file,
-           "sweep-gather --md": result_file, "figure -o": result_file}.get(option, small_rod)
+    own = {"sweep-point -o": CONFIG, "sweep-run -o": rod_point, "sweep-gather --nc": result_file,
+           "sweep-gather --csv": result_file, "sweep-gather --md": result_file,
+           "figure -o": result_file}.get(option, small_rod)
     out = make(tmp_path, own)
     argv = [out if a == "OUT" else a for a in commands(tmp_path, small_rod, result_file)[option]]
     before = sorted(os.listdir(tmp_path))
@@ -273,8 +336,8 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_command(
 
 def test_two_outputs_of_one_command_may_not_be_one_file(tmp_path, result_file, capsys, no_command_runs):
     same = str(tmp_path / "t.nc")
-    assert main(["sweep-gather", str(CONFIG), "rod", str(result_file), "--nc", same, "--csv", same,
-                 "--md", str(tmp_path / "t.md")]) == 2
+    assert main(["sweep-gather", str(CONFIG), "rod", "--points", str(tmp_path / "point.json"), "--results",
+                 str(result_file), "--nc", same, "--csv", same, "--md", str(tmp_path / "t.md")]) == 2
     assert "it is named twice" in capsys.readouterr().err
 
 
@@ -305,6 +368,7 @@ def huge(tmp_path, spacing=2e-4, **time):
     pytest.param(lambda tmp, rod: ["run", str(rod), "-o", "/sys/x.nc"], id="run-unwritable"),
     pytest.param(lambda tmp, rod: ["run", str(rod), "-o", str(tmp)], id="run-directory"),
     pytest.param(lambda tmp, rod: ["figure", "fig05", str(rod), "-o", str(tmp)], id="figure-directory"),
+    pytest.param(lambda tmp, rod: ["sweep-run", str(rod), "-o", str(tmp / "x.nc")], id="sweep-run-not-a-point"),
     pytest.param(lambda tmp, rod: ["run", str(huge(tmp)), "-o", str(tmp / "x.nc")], id="run-2e9-particles"),
     pytest.param(lambda tmp, rod: ["particles", str(huge(tmp)), "-o", str(tmp / "x.nc")], id="particles-2e9"),
     pytest.param(lambda tmp, rod: ["run", str(huge(tmp, 0.05, integrator="euler", end=1e12, outputs=[1e12])),

@@ -13,6 +13,7 @@ import yaml
 from soilsph import simulate, write
 from soilsph.workflow import figures
 from soilsph.workflow import sweeps as atlas
+from soilsph.workflow.config import Sweep
 from soilsph.simulate import InadmissibleMoistureWarning, particle_dataset
 
 from conftest import cylinder, rod, scene_dict
@@ -36,20 +37,21 @@ def files(tmp_path_factory):
     out["particles"] = write(particle_dataset(cylinder(particles={"spacing": 0.1}, domain={"radius": 1.0})),
                              tmp / "annular.nc")
     sweeps = {
-        "cylinder": {"base": "cylinder", "fixed": {"domain.radius": 1.0, "time.end": DAY, "time.outputs": [DAY]},
-                     "vary": {"spacing_ratio": [3, 4], "arrangement": ["rectangular", "annular"],
-                              "rule": ["volume_fraction", "centre"]}},
-        "rod": {"base": "rod", "fixed": {"time.step": None, "time.end": 0.5, "time.outputs": [0.5]},
-                "vary": {"spacing_ratio": [10, 25], "operator": ["brookshaw", "corrected"]}},
+        "cylinder": Sweep(base="cylinder", fixed={"domain.radius": 1.0, "time.end": DAY, "time.outputs": [DAY]},
+                          vary={"spacing_ratio": [3, 4], "arrangement": ["rectangular", "annular"],
+                                "rule": ["volume_fraction", "centre"]}),
+        "rod": Sweep(base="rod", fixed={"time.step": None, "time.end": 0.5, "time.outputs": [0.5]},
+                     vary={"spacing_ratio": [10, 25], "operator": ["brookshaw", "corrected"]}),
     }
     for name, sweep in sweeps.items():
         scene = tmp / f"{name}.yaml"
         scene.write_text(yaml.safe_dump(scene_dict(name)))
+        points = atlas.sweep_points(name, sweep, scene)
         runs = []
-        for k, point in enumerate(atlas.points(sweep)):
+        for k, point in enumerate(points):
             runs.append(tmp / name / f"{k}.nc")
-            atlas.run_point(scene, sweep, point, runs[-1])
-        out[f"{name}_sweep"] = write(atlas.gather(runs, {**sweep, "name": name}), tmp / f"{name}_sweep.nc")
+            atlas.run_point(point, runs[-1])
+        out[f"{name}_sweep"] = write(atlas.gather(name, sweep, points, runs), tmp / f"{name}_sweep.nc")
         out[f"{name}_runs"] = runs
     return out
 

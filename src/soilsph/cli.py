@@ -60,19 +60,26 @@ def _figure(args) -> int:
     return 0
 
 
-def _sweep_run(args) -> int:
-    from .workflow.sweeps import parse_point, run_point
+def _sweep_point(args) -> int:
+    from .workflow.sweeps import write_point
 
-    sweep, scene = _sweep(args)
-    run_point(scene, sweep, parse_point(sweep, args.point), args.output, args.threads)
+    write_point(_config(args).sweep_point(args.sweep, args.point), args.output)
+    return 0
+
+
+def _sweep_run(args) -> int:
+    from .workflow.sweeps import run_point
+
+    run_point(_point_file(args), args.output, args.threads)
     return 0
 
 
 def _sweep_gather(args) -> int:
-    from .workflow.sweeps import write_gathered
+    from .workflow.sweeps import read_point, write_gathered
 
-    sweep, _ = _sweep(args)
-    write_gathered(args.inputs, {**sweep, "name": args.sweep}, args.nc, args.csv, args.md)
+    sweep = _config(args).sweep(args.sweep)
+    points = [read_point(path) for path in args.points]
+    write_gathered(args.sweep, sweep, points, args.results, args.nc, args.csv, args.md)
     return 0
 
 
@@ -114,13 +121,20 @@ def _run_output(args) -> str:
     return str(Path("results/runs") / (Path(args.scenario).stem + ".nc"))
 
 
-def _sweep(args) -> tuple[dict, Path]:
-    """The sweep that ``sweep-run`` or ``sweep-gather`` names, and its base scene file."""
+def _config(args):
+    """The pipeline config that ``sweep-point`` or ``sweep-gather`` reads."""
     from .workflow.config import load_config
 
-    cfg = load_config(args.config, args.atlas)
-    sweep = cfg.sweep(args.sweep).model_dump()
-    return sweep, cfg.scene_file(sweep["base"])
+    return load_config(args.config, args.atlas)
+
+
+def _point_file(args):
+    """The point file that ``sweep-run`` runs, read and validated once per command."""
+    if getattr(args, "point_read", None) is None:
+        from .workflow.sweeps import read_point
+
+        args.point_read = read_point(args.point)
+    return args.point_read
 
 
 def _paths(args) -> tuple[list[str], list[str]]:
@@ -129,10 +143,13 @@ def _paths(args) -> tuple[list[str], list[str]]:
         return [_run_output(args)], [args.scenario]
     if args.command == "particles":
         return [args.output], [args.scenario]
+    if args.command == "sweep-point":
+        cfg = _config(args)
+        return [args.output], [args.config, str(cfg.scene_file(cfg.sweep(args.sweep).base))]
     if args.command == "sweep-run":
-        return [args.output], [args.config, str(_sweep(args)[1])]
+        return [args.output], [args.point]
     if args.command == "sweep-gather":
-        return [args.nc, args.csv, args.md], [args.config, *args.inputs]
+        return [args.nc, args.csv, args.md], [args.config, *args.points, *args.results]
     if args.command == "figure":  # figures.py writes a PDF beside the PNG
         pdf = [str(Path(args.output).with_suffix(".pdf"))] if Path(args.output).name else []
         return list(dict.fromkeys([args.output, *pdf])), list(args.inputs)
@@ -146,10 +163,7 @@ def _scenario_to_run(args):
 
         return load_scenario(args.scenario, args.set), args.scenario
     if args.command == "sweep-run":
-        from .workflow.sweeps import parse_point, point_scenario
-
-        sweep, scene = _sweep(args)
-        return point_scenario(scene, sweep, parse_point(sweep, args.point)), f"{scene} at {args.point}"
+        return _point_file(args).scenario, args.point
     return None, None
 
 
@@ -192,22 +206,28 @@ def parser() -> argparse.ArgumentParser:
     for p_ in (run, val, part):
         p_.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                         help="override one scenario value (repeatable), e.g. --set particles.spacing=0.025")
-    srun = sub.add_parser("sweep-run", help="run one point of a sweep named in the pipeline config")
-    srun.add_argument("config", help="the pipeline config, e.g. config/config.yaml")
-    srun.add_argument("sweep", help="sweep name")
-    srun.add_argument("point", help="the point, name~value/name~value (Snakemake's Paramspace pattern)")
+    spoint = sub.add_parser("sweep-point", help="write one point of a sweep named in the pipeline config as a "
+                            "JSON point file: its values and the complete scenario it runs")
+    spoint.add_argument("config", help="the pipeline config, e.g. config/config.yaml")
+    spoint.add_argument("sweep", help="sweep name")
+    spoint.add_argument("point", help="the point, name~value/name~value (Snakemake's Paramspace pattern)")
+    spoint.add_argument("-o", "--output", required=True, help="point file to write, e.g. .../point.json")
+    spoint.set_defaults(func=_sweep_point)
+    srun = sub.add_parser("sweep-run", help="run the point of a point file (from sweep-point)")
+    srun.add_argument("point", help="point file, e.g. results/sweeps/<sweep>/<point>/point.json")
     srun.add_argument("-o", "--output", required=True)
     srun.set_defaults(func=_sweep_run)
-    srun.add_argument("--atlas", help="which sweep set of the config (default: the config's 'atlas')")
     sgat = sub.add_parser("sweep-gather", help="gather a sweep's runs into one dataset and a table")
     sgat.add_argument("config")
     sgat.add_argument("sweep")
-    sgat.add_argument("inputs", nargs="+")
+    sgat.add_argument("--points", nargs="+", required=True, help="the point files")
+    sgat.add_argument("--results", nargs="+", required=True, help="their results, in the same order")
     sgat.add_argument("--nc", required=True)
     sgat.add_argument("--csv", required=True)
     sgat.add_argument("--md", required=True)
     sgat.set_defaults(func=_sweep_gather)
-    sgat.add_argument("--atlas", help="which sweep set of the config (default: the config's 'atlas')")
+    for p_ in (spoint, sgat):
+        p_.add_argument("--atlas", help="which sweep set of the config (default: the config's 'atlas')")
     fig = sub.add_parser("figure", help="draw one figure from NetCDF results")
     fig.add_argument("name", help="figure name, e.g. fig05")
     fig.add_argument("inputs", nargs="+", help="NetCDF files the figure reads")

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator
 
 from ..scenario import ScenarioError, read_yaml, yaml12_number
-from .sweeps import PARAMETERS
-
-SweepParameter = Literal[tuple(PARAMETERS)]  # type: ignore[valid-type]
+from . import sweeps
+from .sweeps import SweepParameter, SweepValue
 
 #: Where the scene files live, below the project's folder (the one that holds config/).
 SCENES = Path("config") / "scenes"
@@ -28,7 +27,7 @@ class _Model(BaseModel):
 class Sweep(_Model):
     base: str = Field(description="scene file under config/scenes/, without .yaml")
     fixed: dict[str, Any] = Field(default_factory=dict, description="section.key: value, for every point")
-    vary: dict[SweepParameter, list] = Field(description="parameter: values; the points are their product")
+    vary: dict[SweepParameter, list[SweepValue]] = Field(description="parameter: values; the points are their product")
 
     @field_validator("vary")
     @classmethod
@@ -42,6 +41,9 @@ class Sweep(_Model):
         ratios = vary.get("spacing_ratio", [])
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in ratios):
             raise ValueError(f"spacing_ratio: each value must be a positive number (got {ratios})")
+        for name, values in vary.items():
+            if len(set(values)) < len(values):  # 10 and 10.0 too: one place in the gathered grid
+                raise ValueError(f"{name}: give each value once (got {values})")
         return vary
 
 
@@ -75,6 +77,16 @@ class PipelineConfig(_Model):
             raise ScenarioError(f"config: sweep {name!r} is not one of {sorted(self.sweeps)} (atlas {self.atlas!r})")
         return self.sweeps[name]
 
+    def sweep_points(self, name: str) -> list[sweeps.SweepPoint]:
+        """Every point of the sweep ``name``, each with the complete scenario it runs."""
+        sweep = self.sweep(name)
+        return sweeps.sweep_points(name, sweep, self.scene_file(sweep.base))
+
+    def sweep_point(self, name: str, point: str) -> sweeps.SweepPoint:
+        """The point of the sweep ``name`` that the path ``point`` (``sweeps.point_name``) names."""
+        sweep = self.sweep(name)
+        return sweeps.find_point(name, sweep, self.scene_file(sweep.base), point)
+
 
 def validate_config(data: dict, root: str | Path = ".") -> PipelineConfig:
     try:
@@ -85,7 +97,7 @@ def validate_config(data: dict, root: str | Path = ".") -> PipelineConfig:
         raise ScenarioError(f"config: {where}: {first['msg'].removeprefix('Value error, ')}") from None
     cfg._root = Path(root)
     named = set(cfg.scenes) | {cfg.rod_scene, cfg.cylinder_scene, cfg.arrangement_figures.base}
-    named |= {s.base for sweeps in cfg.sweep_sets.values() for s in sweeps.values()}
+    named |= {s.base for each in cfg.sweep_sets.values() for s in each.values()}
     cfg.sweeps  # noqa: B018  (checks the selected set exists)
     for scene in named:
         if not cfg.scene_file(scene).is_file():

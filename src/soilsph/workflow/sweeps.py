@@ -1,23 +1,31 @@
 """Parameter sweeps: one run per point, gathered into one labelled dataset and a table.
 
 A sweep names a base scene, fixed overrides, and lists of values per swept parameter;
-its points are the product of those lists.  The parameter names are short aliases (they
-become Snakemake wildcards) for scenario fields:
+its points are the product of those lists.  A point is a typed value, ``SweepPoint``: its
+values by parameter and the complete scenario it runs, made once from the validated
+config and carried to its run in one JSON point file.  The parameter names are short
+aliases (they become Snakemake wildcards) for scenario fields:
 """
 
 from __future__ import annotations
 
+import copy
 import itertools
 import json
-from typing import TYPE_CHECKING
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Literal, Union
 
 import numpy as np
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, StrictFloat, StrictInt, StrictStr,
+                      ValidationError)
 
 from ..labels import format_count, format_time
-from ..scenario import ScenarioError, load_scenario
+from ..scenario import Scenario, ScenarioError, load_scenario, parse_scenario, read_yaml
 
 if TYPE_CHECKING:
     import xarray as xr
+
+    from .config import Sweep
 
 #: Sweep parameter -> scenario field it overrides.
 PARAMETERS = {
@@ -30,6 +38,17 @@ PARAMETERS = {
     "integrator": "time.integrator",
     "step": "time.step",
 }
+SweepParameter = Literal[tuple(PARAMETERS)]  # type: ignore[valid-type]
+
+
+def _number_or_text(value: object) -> object:
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise ValueError(f"a swept value is a number or text (got {json.dumps(value)})")
+    return value
+
+
+#: A swept value keeps its type from the config to the point file: 5 and 5.0 name two paths.
+SweepValue = Annotated[Union[StrictInt, StrictFloat, StrictStr], BeforeValidator(_number_or_text)]
 
 #: What each run contributes to the gathered dataset: (attribute, units, meaning).
 RUN_FIGURES = {
@@ -43,90 +62,178 @@ COUNTS = ("particles", "steps", "operator_applications")
 ERRORS = ["temperature_error_l2", "temperature_error_max", "moisture_error_l2", "moisture_error_max"]
 
 
-def points(sweep: dict) -> list[dict]:
+class SweepPoint(BaseModel):
+    """One point of a sweep: its values by parameter and the complete scenario it runs."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    sweep: StrictStr = Field(min_length=1, description="the sweep's name in the pipeline config")
+    values: dict[SweepParameter, SweepValue] = Field(min_length=1, description="parameter: value, in the sweep's order")
+    scenario: Scenario = Field(description="the base scene with the sweep's fixed values and this point's")
+
+    @property
+    def name(self) -> str:
+        return point_name(self.values)
+
+    def to_json(self) -> str:
+        return self.model_dump_json(indent=2) + "\n"
+
+
+def points(sweep: Sweep) -> list[dict]:
     """Every point of ``sweep`` (its 'vary' lists' product), as {parameter: value}."""
-    vary = sweep["vary"]
+    vary = sweep.vary
     names = list(vary)
     return [dict(zip(names, combo)) for combo in itertools.product(*(vary[n] for n in names))]
 
 
-def point_name(point: dict) -> str:
+def point_name(values: dict) -> str:
     """The point as a path, ``name~value/name~value``: Snakemake's Paramspace pattern."""
-    return "/".join(f"{k}~{v}" for k, v in point.items())
+    return "/".join(f"{k}~{v}" for k, v in values.items())
 
 
-def parse_point(sweep: dict, name: str) -> dict:
-    """Inverse of point_name, with each value taken (typed) from the sweep's lists."""
-    for point in points(sweep):
-        if point_name(point) == name.strip("/"):
-            return point
-    raise ScenarioError(f"sweep point {name!r} is not one of the sweep's points, e.g. {point_name(points(sweep)[0])!r}")
+def sweep_points(name: str, sweep: Sweep, scene_path) -> list[SweepPoint]:
+    """Every point of the sweep ``name`` whose base scene is ``scene_path``, each with its scenario."""
+    return [make_point(name, sweep, scene_path, values) for values in points(sweep)]
 
 
-def overrides(scene_path, sweep: dict, point: dict) -> list[str]:
-    """The ``section.key=value`` overrides that turn the base scene into this point."""
+def find_point(name: str, sweep: Sweep, scene_path, point: str) -> SweepPoint:
+    """The point of the sweep ``name`` that ``point`` (a path from ``point_name``) names."""
+    by_name = {point_name(values): values for values in points(sweep)}
+    if point.strip("/") not in by_name:
+        raise ScenarioError(f"sweep point {point!r} is not one of the sweep's points, e.g. {next(iter(by_name))!r}")
+    return make_point(name, sweep, scene_path, by_name[point.strip("/")])
+
+
+def make_point(name: str, sweep: Sweep, scene_path, values: dict) -> SweepPoint:
+    """The point ``values`` of a sweep: the base scene, then the fixed values, then the
+    point's own (spacing_ratio as a spacing, step 'auto' as no step), validated once."""
     base = load_scenario(scene_path)
-    width = base.source.radius if base.scene == "cylinder" else base.source.half_width
-    # JSON is YAML: numbers, lists, strings and null all survive the round trip.
-    sets = [f"{k}={json.dumps(v)}" for k, v in sweep.get("fixed", {}).items()]
-    for name, value in point.items():
-        if name == "spacing_ratio":
-            value = width / float(value)
-        if name == "step" and value == "auto":
+    data = copy.deepcopy(read_yaml(scene_path))
+    settings = list(sweep.fixed.items())
+    for parameter, value in values.items():
+        if parameter == "spacing_ratio":
+            value = _source_width(base) / float(value)
+        if parameter == "step" and value == "auto":
             value = None
-        sets.append(f"{PARAMETERS[name]}={json.dumps(value)}")
-    return sets
+        settings.append((PARAMETERS[parameter], value))
+    try:
+        for field, value in settings:
+            _set(data, field, value)
+        scenario = parse_scenario(data)
+    except ScenarioError as err:
+        raise ScenarioError(f"{scene_path} at {point_name(values)}: {err}") from None
+    return SweepPoint(sweep=name, values=values, scenario=scenario)
 
 
-def point_scenario(scene_path, sweep: dict, point: dict):
-    """The scenario of one sweep point: the base scene with the point's overrides."""
-    return load_scenario(scene_path, overrides(scene_path, sweep, point))
+def _source_width(base) -> float:
+    return base.source.radius if base.scene == "cylinder" else base.source.half_width
 
 
-def run_point(scene_path, sweep: dict, point: dict, output, threads: int | None = None) -> None:
+def _set(data: dict, field: str, value) -> None:
+    """Set ``section.key`` of a scenario mapping, making the section where it is missing."""
+    *sections, key = field.split(".")
+    for section in sections:
+        data = data.setdefault(section, {})
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{field}: {section} is not a section")
+    data[key] = copy.deepcopy(value)
+
+
+def write_point(point: SweepPoint, path) -> Path:
+    from ..files import write_text
+
+    return write_text(path, point.to_json())
+
+
+def read_point(path) -> SweepPoint:
+    """A point file, validated; ScenarioError with one line naming the file if it is not one.
+
+    The file is JSON, which YAML 1.2 reads as it is: so it is read under the scenario
+    files' rules (UTF-8, no duplicate keys, bounded size), and its scenario checked by
+    the scenario's own messages.
+    """
+    data = read_yaml(path)
+    if "scenario" not in data:
+        raise ScenarioError(f"{path}: scenario: missing (a point file holds sweep, values and scenario)")
+    try:
+        scenario = parse_scenario(data["scenario"])
+    except ScenarioError as err:
+        where = "" if str(err).startswith("scenario: ") else "scenario."  # the field inside, or the whole
+        raise ScenarioError(f"{path}: {where}{err}") from None
+    try:
+        return SweepPoint.model_validate({**data, "scenario": scenario})
+    except ValidationError as err:
+        first = err.errors()[0]
+        where = ".".join(map(str, first["loc"]))
+        raise ScenarioError(f"{path}: {where}: {first['msg'].removeprefix('Value error, ')}") from None
+
+
+def run_point(point: SweepPoint, output, threads: int | None = None) -> None:
     """Run one sweep point and write its full result (all particles) to ``output``."""
     from ..io import write
     from ..simulate import simulate
 
-    ds = simulate(point_scenario(scene_path, sweep, point), threads_requested=threads)
-    ds.attrs["sweep_point"] = point_name(point)
+    ds = simulate(point.scenario, threads_requested=threads)
+    ds.attrs["sweep_point"] = point.name
     write(ds, output)
 
 
-def gather(files, sweep: dict) -> xr.Dataset:
-    """One dataset, one dimension per swept parameter (plus time); NaN where a point is absent."""
+def _grid(name: str, sweep: Sweep, points: list[SweepPoint], results) -> list[tuple[int, ...]]:
+    """Where each point sits in the sweep's grid; ScenarioError if a point is not the sweep's."""
+    if len(points) != len(results):
+        raise ScenarioError(f"sweep {name!r}: {len(points)} point files for {len(results)} result files")
+    names = list(sweep.vary)
+    at = []
+    for point in points:
+        if point.sweep != name:
+            raise ScenarioError(f"sweep {name!r}: point {point.name!r} belongs to the sweep {point.sweep!r}")
+        if list(point.values) != names or any(point.values[n] not in sweep.vary[n] for n in names):
+            raise ScenarioError(f"sweep {name!r}: point {point.name!r} is not one of the sweep's points")
+        at.append(tuple(sweep.vary[n].index(point.values[n]) for n in names))
+        if at[-1] in at[:-1]:
+            raise ScenarioError(f"sweep {name!r}: point {point.name!r} is given twice")
+    return at
+
+
+def gather(name: str, sweep: Sweep, points: list[SweepPoint], results) -> xr.Dataset:
+    """One dataset, one dimension per swept parameter (plus time); NaN where a point is absent.
+
+    ``results[k]`` is the run of ``points[k]``: each point's values say where its run
+    goes, and a result whose scenario is not its point's is refused.
+    """
+    at = _grid(name, sweep, points, results)
     import xarray as xr
 
     from ..io import read
 
-    vary = sweep["vary"]
+    vary = sweep.vary
     names = list(vary)
     shape = [len(vary[n]) for n in names]
     coords = {n: (n, [str(v) if isinstance(v, str) else v for v in vary[n]]) for n in names}
-    index = {point_name(p): tuple(vary[n].index(p[n]) for n in names) for p in points(sweep)}
-    first = read(files[0])
+    first = read(results[0])
     times = first.time.values
     errors = [e for e in ERRORS if e in first]  # a heat-only scene has no moisture errors
     data = {}
-    for name in errors:
-        data[name] = np.full(shape + [len(times)], np.nan)
-    for name in RUN_FIGURES:
-        data[name] = np.full(shape, np.nan)
-    for path in files:
+    for var in errors:
+        data[var] = np.full(shape + [len(times)], np.nan)
+    for var in RUN_FIGURES:
+        data[var] = np.full(shape, np.nan)
+    for point, path, where in zip(points, results, at):
         ds = read(path)
-        at = index[ds.attrs["sweep_point"]]
-        for name in errors:
-            data[name][at] = ds[name].values
-        for name in RUN_FIGURES:
-            data[name][at] = float(ds.attrs[name])
+        if ds.attrs.get("scenario") != point.scenario.to_json():
+            raise ScenarioError(f"{path}: not the run of the point {point.name!r} (its scenario differs)")
+        for var in errors:
+            data[var][where] = ds[var].values
+        for var in RUN_FIGURES:
+            data[var][where] = float(ds.attrs[var])
     out = xr.Dataset(coords={**coords, "time": ("time", times, first.time.attrs)})
-    for name in errors:
-        out[name] = (names + ["time"], data[name], first[name].attrs)
-    for name, (units, meaning) in RUN_FIGURES.items():
-        out[name] = (names, data[name], {"units": units, "long_name": meaning})
-    out.attrs = {"Conventions": "CF-1.8", "title": f"soilsph sweep {sweep.get('name', '')}",
+    for var in errors:
+        out[var] = (names + ["time"], data[var], first[var].attrs)
+    for var, (units, meaning) in RUN_FIGURES.items():
+        out[var] = (names, data[var], {"units": units, "long_name": meaning})
+    out.attrs = {"Conventions": "CF-1.8", "title": f"soilsph sweep {name}",
                  "software_version": first.attrs["software_version"], "base_scenario": first.attrs["scenario"],
-                 "error_region": first.attrs["error_region"], "sweep": json.dumps(sweep)}
+                 "error_region": first.attrs["error_region"], "sweep": json.dumps({**sweep.model_dump(), "name": name})}
     return out
 
 
@@ -162,11 +269,11 @@ def _run_cells(sel: xr.Dataset, count) -> list[str]:
     return [count(sel[f]) if f in COUNTS else f"{float(sel[f]):.3g}" for f in RUN_FIGURES]
 
 
-def write_gathered(files, sweep: dict, out_nc, out_csv, out_md) -> None:
+def write_gathered(name: str, sweep: Sweep, points, results, out_nc, out_csv, out_md) -> None:
     from ..files import write_text
     from ..io import write
 
-    ds = gather(list(files), sweep)
+    ds = gather(name, sweep, list(points), list(results))
     write(ds, out_nc)
     csv, md = table(ds)
     write_text(out_csv, csv)
