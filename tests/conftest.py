@@ -14,10 +14,10 @@ import yaml
 
 from soilsph import parse_scenario
 from soilsph.scenario import read_yaml
-from soilsph.workflow.config import scene_file
+from soilsph.workflow.config import SCENE_FOLDER, scene_file
 
 ROOT = Path(__file__).resolve().parents[1]
-SCENES = scene_file(ROOT, "rod").parent
+SCENES = ROOT / SCENE_FOLDER
 
 
 def scene_dict(name: str) -> dict:

@@ -12,12 +12,12 @@ from . import sweeps
 from .sweeps import SweepParameter, SweepValue
 
 #: Where the scene files live, below the project's folder (the one that holds config/).
-SCENES = Path("config") / "scenes"
+SCENE_FOLDER = Path("config") / "scenes"
 
 
 def scene_file(root: str | Path, name: str) -> Path:
     """The file of the scene ``name`` in the project at ``root``."""
-    return Path(root) / SCENES / f"{name}.yaml"
+    return Path(root) / SCENE_FOLDER / f"{name}.yaml"
 
 
 class _Model(BaseModel):
