@@ -51,8 +51,8 @@ def rod_sweep(rod_runs):
 # -- the typed point ---------------------------------------------------------------------
 
 def test_a_point_holds_its_typed_values_and_the_complete_scenario(rod_points, rod_scene):
-    assert [p.name for p in rod_points] == ["spacing_ratio~10/operator~brookshaw", "spacing_ratio~10/operator~corrected",
-                                            "spacing_ratio~25/operator~brookshaw", "spacing_ratio~25/operator~corrected"]
+    assert [p.name for p in rod_points] == [f"spacing_ratio~{r}/operator~{o}" for r in (10, 25)
+                                            for o in ("brookshaw", "corrected")]
     point = rod_points[3]
     assert point.sweep == "rod" and point.values == {"spacing_ratio": 25, "operator": "corrected"}
     base = load_scenario(rod_scene)
@@ -124,7 +124,8 @@ BAD_POINT_FILES = {
     "duplicate key": ('{"sweep": "rod", "sweep": "cylinder", "values": {}, "scenario": {}}', "duplicate key"),
     "no scenario": ({"sweep": "rod", "values": {"spacing_ratio": 25}}, "scenario: missing"),
     "invalid scenario": (lambda p: {**p, "scenario": {**p["scenario"], "particles": {
-        **p["scenario"]["particles"], "spacing": -1.0}}}, "scenario.particles.spacing: must be at least 1e-06 (got -1)"),
+        **p["scenario"]["particles"], "spacing": -1.0}}},
+        "scenario.particles.spacing: must be at least 1e-06 (got -1)"),
     "no scene": (lambda p: {**p, "scenario": {"scene": "sphere"}}, "scenario: Input tag 'sphere'"),
     "scenario key typo": (lambda p: {**p, "scenario": {**p["scenario"], "tme": 1}}, "scenario.tme: unknown key"),
     "unknown parameter": (lambda p: {**p, "values": {"spin": 1}}, "values.spin"),

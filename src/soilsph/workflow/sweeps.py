@@ -20,7 +20,7 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, StrictFloat
                       ValidationError)
 
 from ..labels import format_count, format_time
-from ..scenario import Scenario, ScenarioError, load_scenario, parse_scenario, read_yaml
+from ..scenario import Scenario, ScenarioError, load_scenario, parse_scenario, read_yaml, scenario_from_json
 
 if TYPE_CHECKING:
     import xarray as xr
@@ -220,7 +220,7 @@ def gather(name: str, sweep: Sweep, points: list[SweepPoint], results) -> xr.Dat
         data[var] = np.full(shape, np.nan)
     for point, path, where in zip(points, results, at):
         ds = read(path)
-        if ds.attrs.get("scenario") != point.scenario.to_json():
+        if "scenario" not in ds.attrs or scenario_from_json(ds.attrs["scenario"]) != point.scenario:
             raise ScenarioError(f"{path}: not the run of the point {point.name!r} (its scenario differs)")
         for var in errors:
             data[var][where] = ds[var].values
