@@ -127,6 +127,10 @@ ATTRIBUTES: dict[str, Attribute] = {
     # verification
     "error_region": Attribute(None, "the particles the error variables are taken over"),
     "exact_boundary_radius": Attribute("m", "where the exact solution holds the initial state (cylinder)"),
+    # sweeps
+    "sweep_point": Attribute(None, "the sweep point a run belongs to, as its results folder names it"),
+    "base_scenario": Attribute(None, "a gathered sweep's first run's scenario, JSON (each point changes it)"),
+    "sweep": Attribute(None, "the sweep's settings, JSON: base scene, fixed and swept values"),
 }
 
 
