@@ -3,14 +3,21 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator
 
 from ..scenario import ScenarioError, read_yaml, yaml12_number
-from .sweeps import PARAMETERS
+from . import sweeps
+from .sweeps import SweepParameter, SweepValue
 
-SweepParameter = Literal[tuple(PARAMETERS)]  # type: ignore[valid-type]
+#: Where the scene files live, below the project's folder (the one that holds config/).
+SCENE_FOLDER = Path("config") / "scenes"
+
+
+def scene_file(root: str | Path, name: str) -> Path:
+    """The file of the scene ``name`` in the project at ``root``."""
+    return Path(root) / SCENE_FOLDER / f"{name}.yaml"
 
 
 class _Model(BaseModel):
@@ -20,7 +27,7 @@ class _Model(BaseModel):
 class Sweep(_Model):
     base: str = Field(description="scene file under config/scenes/, without .yaml")
     fixed: dict[str, Any] = Field(default_factory=dict, description="section.key: value, for every point")
-    vary: dict[SweepParameter, list] = Field(description="parameter: values; the points are their product")
+    vary: dict[SweepParameter, list[SweepValue]] = Field(description="parameter: values; the points are their product")
 
     @field_validator("vary")
     @classmethod
@@ -34,6 +41,9 @@ class Sweep(_Model):
         ratios = vary.get("spacing_ratio", [])
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in ratios):
             raise ValueError(f"spacing_ratio: each value must be a positive number (got {ratios})")
+        for name, values in vary.items():
+            if len(set(values)) < len(values):  # 10 and 10.0 too: one place in the gathered grid
+                raise ValueError(f"{name}: give each value once (got {values})")
         return vary
 
 
@@ -51,6 +61,10 @@ class PipelineConfig(_Model):
     atlas: str = Field("small", description="which entry of sweep_sets the pipeline runs")
     sweep_sets: dict[str, dict[str, Sweep]] = Field(default_factory=dict)
     stability_report: bool = True
+    _root: Path = PrivateAttr(Path("."))
+
+    def scene_file(self, name: str) -> Path:
+        return scene_file(self._root, name)
 
     @property
     def sweeps(self) -> dict[str, Sweep]:
@@ -63,6 +77,16 @@ class PipelineConfig(_Model):
             raise ScenarioError(f"config: sweep {name!r} is not one of {sorted(self.sweeps)} (atlas {self.atlas!r})")
         return self.sweeps[name]
 
+    def sweep_points(self, name: str) -> list[sweeps.SweepPoint]:
+        """Every point of the sweep ``name``, each with the complete scenario it runs."""
+        sweep = self.sweep(name)
+        return sweeps.sweep_points(name, sweep, self.scene_file(sweep.base))
+
+    def sweep_point(self, name: str, point: str) -> sweeps.SweepPoint:
+        """The point of the sweep ``name`` that the path ``point`` (``sweeps.point_name``) names."""
+        sweep = self.sweep(name)
+        return sweeps.find_point(name, sweep, self.scene_file(sweep.base), point)
+
 
 def validate_config(data: dict, root: str | Path = ".") -> PipelineConfig:
     try:
@@ -71,13 +95,13 @@ def validate_config(data: dict, root: str | Path = ".") -> PipelineConfig:
         first = err.errors()[0]
         where = ".".join(map(str, first["loc"]))
         raise ScenarioError(f"config: {where}: {first['msg'].removeprefix('Value error, ')}") from None
-    root = Path(root)
+    cfg._root = Path(root)
     named = set(cfg.scenes) | {cfg.rod_scene, cfg.cylinder_scene, cfg.arrangement_figures.base}
-    named |= {s.base for sweeps in cfg.sweep_sets.values() for s in sweeps.values()}
+    named |= {s.base for each in cfg.sweep_sets.values() for s in each.values()}
     cfg.sweeps  # noqa: B018  (checks the selected set exists)
     for scene in named:
-        if not (root / "config" / "scenes" / f"{scene}.yaml").is_file():
-            raise ScenarioError(f"config: scene {scene!r} has no file config/scenes/{scene}.yaml")
+        if not cfg.scene_file(scene).is_file():
+            raise ScenarioError(f"config: scene {scene!r} has no file {scene_file('', scene)}")
     return cfg
 
 

@@ -24,13 +24,14 @@ from ..results import relative_errors
 from ..run import Engine, simulate
 from ..scenario import ScenarioError, parse_scenario, read_yaml
 from ..scenes import Cylinder
+from .config import scene_file
 
 DAY = 86400.0
 
 
 #: The scene whose material, initial state and source every case starts from: the
-#: paper's cylinder, as the pipeline poses it (paths are relative to the pipeline's folder).
-SCENE = Path("config/scenes/cylinder.yaml")
+#: paper's cylinder, as the pipeline poses it (relative to the pipeline's folder).
+SCENE = scene_file(".", "cylinder")
 
 
 def _base(scene: Path = SCENE, **changes) -> dict:
