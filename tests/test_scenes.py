@@ -15,6 +15,7 @@ COARSE = {
     "rod": {"particles": {"spacing": 0.05}, "time": {"end": 0.5, "outputs": [0.25, 0.5], "step": None}},
     "cylinder": {"particles": {"spacing": 0.1}, "domain": {"radius": 2.0},
                  "time": {"end": 86400.0, "outputs": [43200.0, 86400.0]}},
+    "buried": {"particles": {"spacing": 0.025}, "time": {"end": 172800.0, "outputs": [86400.0, 172800.0]}},
 }
 
 
