@@ -16,6 +16,7 @@ SWEEPS = CFG.sweeps
 # gather read.
 POINTS = {name: [sweeps.point_name(p) for p in sweeps.points(sweep)] for name, sweep in SWEEPS.items()}
 ARRANGEMENT_FIGURE = {"rectangular": "02", "staggered": "03", "annular": "04"}
+BURIED_FIGURES = ["maps", "sources"]
 CYLINDER_FIGURES = ["fig07_temperature_profiles", "fig08_moisture_profiles",
                     "fig09_temperature_histories", "fig10_moisture_histories"]
 
@@ -55,6 +56,7 @@ rule all:
         expand("results/accuracy/{sweep}.{ext}", sweep=SWEEPS, ext=["nc", "csv", "md"]),
         [both(f"atlas_{s}_{kind}") for s in SWEEPS for kind in ("work_precision", "convergence")],
         both("atlas_cylinder_error_profiles") if "cylinder" in SWEEPS else [],
+        [both(f"buried_{kind}") for kind in BURIED_FIGURES] if CFG.buried_scene else [],
         "results/stability/report.md" if CFG.stability_report else [],
 
 
@@ -139,6 +141,24 @@ rule figure_cylinder:
         "results/logs/fig{number}_{what}.log",
     shell:
         "soilsph figure fig{wildcards.number} {input} -o {output.png} 2> {log}"
+
+
+rule figure_buried:
+    input:
+        f"results/runs/{CFG.buried_scene}.nc",
+    output:
+        png=report("results/figures/buried_{kind}.png", caption="config/report/buried.rst",
+                   category="Buried sources"),
+        pdf="results/figures/buried_{kind}.pdf",
+    wildcard_constraints:
+        kind="|".join(BURIED_FIGURES),
+    threads: 1
+    conda:
+        "config/envs/soilsph.yaml"
+    log:
+        "results/logs/buried_{kind}.log",
+    shell:
+        "soilsph figure buried_{wildcards.kind} {input} -o {output.png} 2> {log}"
 
 
 rule sweep_point_file:

@@ -1,9 +1,10 @@
 # The pipeline's settings, validated by soilsph.workflow.config.PipelineConfig (a typo fails).
 # Scene files live in config/scenes/<name>.yaml.
 
-scenes: [rod, cylinder]          # run as they are into results/runs/<name>.nc
+scenes: [rod, cylinder, buried]  # run as they are into results/runs/<name>.nc
 rod_scene: rod                   # figure 5
 cylinder_scene: cylinder         # figures 7-10
+buried_scene: buried             # the buried sources' maps and temperatures
 
 arrangement_figures:             # figures 2-4: the cylinder scene's particles, coarse
   base: cylinder
@@ -36,6 +37,16 @@ sweep_sets:
       vary:
         spacing_ratio: [25, 50, 100, 200]
         rule: [volume_fraction, centre]
+        operator: [brookshaw, corrected]
+    buried:
+      base: buried
+      fixed:                      # one day in a 1 m x 1 m trench: whole cells at R/5, R/10, R/20
+        domain.half_width: 0.5
+        domain.depth: 1.0
+        time.end: 86400.0
+        time.outputs: [43200.0, 86400.0]
+      vary:
+        spacing_ratio: [5, 10, 20]
         operator: [brookshaw, corrected]
   full:
     cylinder:

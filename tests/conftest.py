@@ -71,6 +71,10 @@ def reduced_workflow(work: Path) -> Path:
     cyl["particles"]["spacing"] = 0.1
     cyl["domain"]["radius"] = 2.0
     scene_file(work, "cylinder").write_text(yaml.safe_dump(cyl))
+    buried = read_yaml(scene_file(work, "buried"))
+    buried["particles"]["spacing"] = 0.025
+    buried["time"] = {**buried["time"], "end": 172800.0, "outputs": [43200.0, 86400.0, 129600.0, 172800.0]}
+    scene_file(work, "buried").write_text(yaml.safe_dump(buried))
     cfg = read_yaml(work / "config" / "config.yaml")
     small = cfg["sweep_sets"]["small"]
     small["cylinder"]["fixed"]["domain.radius"] = 1.5
@@ -80,6 +84,7 @@ def reduced_workflow(work: Path) -> Path:
                                  "rule": ["volume_fraction"]}
     small["rod"]["vary"] = {"spacing_ratio": [10, 25], "operator": ["brookshaw", "corrected"]}
     small["rod"]["fixed"] = {"time.step": None, "time.end": 0.5, "time.outputs": [0.5]}
+    small["buried"]["vary"] = {"spacing_ratio": [2, 4], "operator": ["corrected"]}
     cfg["stability_report"] = False
     (work / "config" / "config.yaml").write_text(yaml.safe_dump(cfg))
     return work

@@ -57,6 +57,7 @@ class PipelineConfig(_Model):
     scenes: list[str] = Field(min_length=1, description="scene files run as they are")
     rod_scene: str = "rod"
     cylinder_scene: str = "cylinder"
+    buried_scene: str | None = Field("buried", description="the buried scene's maps and source temperatures; null: none")
     arrangement_figures: ArrangementFigures = ArrangementFigures()
     atlas: str = Field("small", description="which entry of sweep_sets the pipeline runs")
     sweep_sets: dict[str, dict[str, Sweep]] = Field(default_factory=dict)
@@ -97,6 +98,7 @@ def validate_config(data: dict, root: str | Path = ".") -> PipelineConfig:
         raise ScenarioError(f"config: {where}: {first['msg'].removeprefix('Value error, ')}") from None
     cfg._root = Path(root)
     named = set(cfg.scenes) | {cfg.rod_scene, cfg.cylinder_scene, cfg.arrangement_figures.base}
+    named |= {cfg.buried_scene} - {None}
     named |= {s.base for each in cfg.sweep_sets.values() for s in each.values()}
     cfg.sweeps  # noqa: B018  (checks the selected set exists)
     for scene in named:

@@ -447,7 +447,7 @@ def buried_maps(run_nc, output) -> None:
         axes = np.atleast_2d(fig.subplots(len(fields), len(picks), sharex=True, sharey=True, squeeze=False))
         for row, (name, label, cmap) in zip(axes, fields):
             values = ds[name].values[picks]
-            levels = np.linspace(values.min(), values.max(), 21) if values.max() > values.min() else 21
+            levels = matplotlib.ticker.MaxNLocator(20).tick_values(values.min(), values.max())
             for ax, k, v in zip(row, picks, values):
                 filled = ax.tricontourf(x, y, v, levels=levels, cmap=cmap)
                 if name == "moisture" and ds.moisture_inadmissible.values[k].any():
@@ -469,32 +469,54 @@ def buried_maps(run_nc, output) -> None:
         _save(fig, output)
 
 
+#: The source figure's right panel: the last day, exact every half hour.
+_LAST_DAY, _DENSE_EVERY = 86400.0, 1800.0
+_SOURCE_STYLES = [("o", "-"), ("s", "--"), ("^", ":"), ("D", "-.")]
+
+
 def buried_sources(run_nc, output) -> None:
-    """Each source's mean temperature against time: SPH markers, exact lines, and below
-    their difference relative to the source's largest rise."""
+    """Each source's mean temperature against time, SPH markers and exact lines: over
+    the whole run, and over its last day with the exact solution every half hour; below,
+    SPH minus exact relative to the source's largest rise."""
     ds, sc = _open(run_nc)
     times = ds.time.values
-    seconds, _, unit_name = time_unit(times)
     t0 = sc.initial.temperature
+    last = times >= times[-1] - _LAST_DAY * (1 + 1e-12)
+    zoom = last.sum() >= 3
     with matplotlib.style.context(STYLE):
-        fig = Figure(figsize=(7.0, 5.6))
-        top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
-        for j, name in enumerate(ds.source.values):
-            sph = ds.source_temperature.values[:, j]
-            exact = ds.source_temperature_exact.values[:, j]
-            line, = top.plot(times / seconds, exact, "-")
-            top.plot(times / seconds, sph, "o", mfc="none", color=line.get_color(), label=str(name))
-            rise = max(np.abs(exact - t0).max(), 1e-300)
-            bottom.plot(times / seconds, (sph - exact) / rise, "-", color=line.get_color())
+        fig = Figure(figsize=(10.0 if zoom else 7.0, 5.6), layout="constrained")
+        axes = fig.subplots(2, 2 if zoom else 1, sharex="col", height_ratios=[2, 1], squeeze=False)
+        panels = [(axes[:, 0], np.ones_like(last), time_unit(times))]
+        if zoom:
+            dense = np.arange(times[-1] - _LAST_DAY, times[-1] + 0.5 * _DENSE_EVERY, _DENSE_EVERY)
+            exact_dense = np.array([sc.exact_source_means(t)[0] for t in dense]) + t0
+            panels.append((axes[:, 1], last, (3600.0, "h", "hours")))
+        for (top, bottom), pick, (seconds, _, unit_name) in panels:
+            for j, name in enumerate(ds.source.values):
+                marker, style = _SOURCE_STYLES[j % len(_SOURCE_STYLES)]
+                sph = ds.source_temperature.values[:, j]
+                exact = ds.source_temperature_exact.values[:, j]
+                colour = f"C{j}"
+                if zoom and pick is last:
+                    top.plot(dense / seconds, exact_dense[:, j], style, color=colour)
+                else:
+                    top.plot(times / seconds, exact, style, color=colour)
+                top.plot(times[pick] / seconds, sph[pick], marker, mfc="none", color=colour, label=str(name))
+                rise = max(np.abs(exact - t0).max(), 1e-300)
+                bottom.plot(times[pick] / seconds, (sph - exact)[pick] / rise, marker + style, color=colour,
+                            mfc="none")
+            bottom.set_xlabel(f"time since the sources were switched on ({unit_name})")
+        axes[0, 0].set_ylabel("mean temperature over the source (°C)")
+        axes[1, 0].set_ylabel("(SPH − exact) / largest rise")
+        axes[0, 0].set_title("the whole run (exact at the output times)", fontsize=9)
+        if zoom:
+            axes[0, 1].set_title("the last day (exact every half hour)", fontsize=9)
+        top = axes[0, -1]
         top.plot([], [], "k-", label="exact (lines)")
         top.plot([], [], "ko", mfc="none", label="SPH (markers)")
-        top.set_ylabel("mean temperature over the source (°C)")
-        top.set_title(f"Source temperatures, SPH against the exact image solution\n"
-                      f"surface {sc.surface}, sides {sc.sides}, spacing {ds.attrs['spacing_used']:g} m, "
-                      f"{ds.attrs['integrator']}", fontsize=9)
         _legend_right(top)
-        bottom.set_xlabel(f"time since the sources were switched on ({unit_name})")
-        bottom.set_ylabel("(SPH − exact) / largest rise")
+        fig.suptitle(f"Source temperatures, SPH against the exact image solution: surface {sc.surface}, "
+                     f"sides {sc.sides}, spacing {ds.attrs['spacing_used']:g} m, {ds.attrs['integrator']}", fontsize=9)
         _save(fig, output)
 
 
