@@ -30,7 +30,7 @@ import xarray as xr
 RUN_RECORDS = {"setup_wall_time", "solve_wall_time", "threads", "software_version", "source", "history",
                "wall_time", "solve_wall_time_s", "setup_wall_time_s"}
 TARGETS = ["results/runs/rod.nc", "results/runs/cylinder.nc", "results/accuracy/rod.nc",
-           "results/accuracy/cylinder.nc"]
+           "results/accuracy/cylinder.nc"]  # the results both revisions make
 KEPT = ["results/runs", "results/sweeps", "results/accuracy"]
 #: Attributes holding a scenario as JSON.
 SCENARIOS = {"scenario", "base_scenario"}
@@ -91,9 +91,12 @@ def compare(first: Path, second: Path) -> int:
     files_a = {p.relative_to(first) for p in first.rglob("*.nc")}
     files_b = {p.relative_to(second) for p in second.rglob("*.nc")}
     bad = 0
-    for rel in sorted(files_a ^ files_b):
-        print(f"{rel}: only in {'the first' if rel in files_a else 'the second'}")
+    for rel in sorted(files_a - files_b):
+        print(f"{rel}: only in the first")
         bad += 1
+    added = sorted(files_b - files_a)
+    if added:  # a new scene's or sweep's results: nothing of the first's is lost
+        print(f"{len(added)} files only in the second (new results), e.g. {added[0]}")
     variables = 0
     for rel in sorted(files_a & files_b):
         problems = compare_files(first / rel, second / rel)
