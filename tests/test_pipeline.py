@@ -1,9 +1,15 @@
 """The Snakemake pipeline end to end, on a reduced config: every figure and dataset is
-produced and opens; a second run does nothing; editing one scene reruns only its part."""
+produced and opens; a second run does nothing; editing one scene reruns only its part.
 
+About a minute of Snakemake jobs, so deselected by default; run with
+`python -m pytest -q -m pipeline` (CI does, as a step of its own)."""
+
+import pytest
 import xarray as xr
 
 from conftest import snakemake
+
+pytestmark = pytest.mark.pipeline
 
 FIGURES = ["fig02_rectangular", "fig03_staggered", "fig04_annular", "fig05_rod",
            "fig07_temperature_profiles", "fig08_moisture_profiles", "fig09_temperature_histories",
