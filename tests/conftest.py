@@ -3,7 +3,15 @@ config, shrunk where a test needs speed."""
 
 from __future__ import annotations
 
-import copy
+import os
+
+# Dense LAPACK in the tests (the operators' eigenvalues) on one BLAS thread: OpenBLAS's
+# threads spin while they wait, so where other work holds the cores a dense eigenvalue
+# problem takes many times as long.  The engine's threads are numba's, so no result of
+# the package depends on this.  Set before NumPy loads; a value already set is kept.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import copy  # noqa: E402  (after the BLAS setting, like every import below)
 import shutil
 import subprocess
 import sys
