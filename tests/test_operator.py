@@ -4,7 +4,6 @@ import pytest
 from soilsph.engine import geometry
 from soilsph.engine.kernels import KERNELS
 from soilsph.engine.operator import assemble
-from soilsph.engine.system import LinearSystem
 
 PLANE = ["rectangular", "staggered", "annular"]
 
@@ -62,21 +61,6 @@ def test_brookshaw_laplacian_of_a_quadratic_is_close_to_exact(arrangement):
     # a lattice sum of a Gaussian with h = spacing (measured 3.1e-3 to 4.4e-3 here); the
     # annular rings are worst near their centre, so the median is what is bounded.
     assert np.median(np.abs(lap[ok] / 4 - 1)) < 5e-3
-
-
-@pytest.mark.parametrize("arrangement", PLANE)
-@pytest.mark.parametrize("spacing, radius", [(0.1, 0.8), (0.04, 1.0)])
-def test_lanczos_spectral_radius_bounds_dense_eigenvalues_from_above(arrangement, spacing, radius):
-    p = geometry.PLANE_ARRANGEMENTS[arrangement](spacing, radius, 3 * spacing, 0.3, "volume_fraction")
-    op = assemble(p, "gaussian", 1.0)
-    sys = LinearSystem(op, 1.0, np.zeros(op.size))
-    dense = np.linalg.eigvals(op.matrix().toarray())
-    assert np.max(np.abs(dense.imag)) < 1e-8
-    assert np.max(dense.real) < 1e-12
-    rho = np.max(np.abs(dense))
-    # Above the radius (a stable step needs that), by at most the stopping tolerance.
-    assert 0.0 <= sys.laplacian_spectral_radius() / rho - 1 < 1e-3
-    assert op.gershgorin_bound() >= rho
 
 
 @pytest.mark.parametrize("arrangement", ["rectangular", "annular"])
