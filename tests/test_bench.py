@@ -1,5 +1,6 @@
 """The benchmark command runs end to end on small sizes and reports what it promises."""
 
+import functools
 import json
 import sys
 
@@ -9,7 +10,11 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import bench  # noqa: E402  (a script of the repository, not of the package)
 
 
-def test_bench_writes_a_table_and_raw_numbers(tmp_path, capsys):
+def test_bench_writes_a_table_and_raw_numbers(tmp_path, capsys, monkeypatch):
+    # What the command reports, not how well it measures: a triad of 2e6 elements (48 MB,
+    # still beyond the caches) instead of 2e7, and short timings.
+    monkeypatch.setattr(bench, "triad_bandwidth", functools.partial(bench.triad_bandwidth, 2_000_000))
+    monkeypatch.setattr(bench, "SECONDS_PER_TIMING", 0.01)
     out = tmp_path / "bench.md"
     assert bench.main(["--sizes", "1e3", "3e3", "--rounds", "2", "-o", str(out)]) == 0
     text = out.read_text()
