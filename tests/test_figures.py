@@ -59,18 +59,22 @@ def files(tmp_path_factory):
     return out
 
 
-@pytest.fixture
-def drawn(monkeypatch):
-    """The figures each call draws, kept open for inspection after they are saved."""
-    kept = []
-    save = figures._save
+def keeping(kept, save=figures._save):
+    """A stand-in for ``figures._save`` that saves and keeps each figure in ``kept``."""
 
     def keep(fig, output):
         kept.append(fig)
         fig.canvas.draw()  # legends and text get their final positions
         save(fig, output)
 
-    monkeypatch.setattr(figures, "_save", keep)
+    return keep
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures each call draws, kept for inspection after they are saved."""
+    kept = []
+    monkeypatch.setattr(figures, "_save", keeping(kept))
     return kept
 
 
@@ -87,16 +91,31 @@ CALLS = {
 }
 
 
+@pytest.fixture(scope="module")
+def drawings(files, tmp_path_factory):
+    """Each figure of CALLS drawn once, for every test that looks at it: where it was
+    written, and the figure."""
+    out = tmp_path_factory.mktemp("drawn")
+    kept = {}
+    with pytest.MonkeyPatch.context() as patch:
+        for name, inputs in CALLS.items():
+            figs = []
+            patch.setattr(figures, "_save", keeping(figs))
+            figures.FIGURES[name](*inputs(files), output=out / f"{name}.png")
+            (kept[name],) = figs
+    return out, kept
+
+
 def _overlaps(a, b):
     return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
 
 
 @pytest.mark.parametrize("name", list(CALLS))
-def test_figure_writes_png_and_pdf_with_legends_beside_the_data(files, drawn, tmp_path, name):
-    output = tmp_path / f"{name}.png"
-    figures.FIGURES[name](*CALLS[name](files), output=output)
+def test_figure_writes_png_and_pdf_with_legends_beside_the_data(drawings, name):
+    out, kept = drawings
+    output = out / f"{name}.png"
     assert output.stat().st_size > 1000 and output.with_suffix(".pdf").stat().st_size > 1000
-    (fig,) = drawn
+    fig = kept[name]
     legends = [a.get_legend() for a in fig.axes if a.get_legend()] + fig.legends
     assert legends
     for legend in legends:
@@ -112,9 +131,8 @@ def test_rod_sweep_figures_draw_without_moisture(files, tmp_path):
 
 
 @pytest.mark.parametrize("name", ["fig08", "fig10"])
-def test_water_content_below_zero_is_shaded_and_in_the_legend(files, drawn, tmp_path, name):
-    figures.FIGURES[name](files["cylinder"], output=tmp_path / "w.png")
-    (ax,) = drawn[0].axes
+def test_water_content_below_zero_is_shaded_and_in_the_legend(drawings, name):
+    (ax,) = drawings[1][name].axes
     assert ax.get_ylim()[0] < 0
     band = [p for p in ax.patches if p.get_label() == figures.INADMISSIBLE]
     assert len(band) == 1 and band[0].get_visible()
@@ -128,24 +146,19 @@ def test_no_band_when_the_water_content_stays_admissible(files, drawn, tmp_path)
 
 
 @pytest.mark.parametrize("name", ["fig07", "fig08", "error_profiles"])
-def test_distance_is_r_over_R_everywhere(files, drawn, tmp_path, name):
-    figures.FIGURES[name](*CALLS[name](files), output=tmp_path / "r.png")
-    assert drawn[0].axes[0].get_xlabel().startswith("r / R")
+def test_distance_is_r_over_R_everywhere(drawings, name):
+    assert drawings[1][name].axes[0].get_xlabel().startswith("r / R")
 
 
-def test_cylinder_times_read_in_days_and_the_rods_in_seconds(files, drawn, tmp_path):
-    figures.FIGURES["fig07"](files["cylinder"], output=tmp_path / "a.png")
-    figures.FIGURES["fig09"](files["cylinder"], output=tmp_path / "b.png")
-    figures.FIGURES["fig05"](files["rod"], output=tmp_path / "c.png")
-    profiles, histories, rod_fig = (f.axes[0] for f in drawn)
+def test_cylinder_times_read_in_days_and_the_rods_in_seconds(drawings):
+    profiles, histories, rod_fig = (drawings[1][name].axes[0] for name in ("fig07", "fig09", "fig05"))
     assert "t = 300 d" in [t.get_text().split("  ")[0] for t in profiles.get_legend().get_texts()]
     assert histories.get_xlabel().endswith("(days)")
     assert "t = 0.5 s" in [t.get_text().split("  ")[0] for t in rod_fig.get_legend().get_texts()]
 
 
-def test_every_work_precision_series_looks_different(files, drawn, tmp_path):
-    figures.FIGURES["work_precision"](files["cylinder_sweep"], output=tmp_path / "wp.png")
-    ax = drawn[0].axes[0]
+def test_every_work_precision_series_looks_different(drawings):
+    ax = drawings[1]["work_precision"].axes[0]
     looks = {line.get_label(): (line.get_color(), line.get_linestyle()) for line in ax.get_lines()
              if line.get_label()[0] != "_" and not line.get_label().startswith("spacing")}
     assert len(looks) == 4 and len(set(looks.values())) == 4  # 2 arrangements x 2 rules
@@ -166,9 +179,8 @@ def test_method_styles_are_distinct_however_many(vary):
     assert len(looks) == np.prod([len(v) for v in vary.values()]) == len(set(looks))
 
 
-def test_convergence_ticks_are_the_swept_spacings(files, drawn, tmp_path):
-    figures.FIGURES["convergence"](files["cylinder_sweep"], output=tmp_path / "c.png")
-    ax = drawn[0].axes[0]
+def test_convergence_ticks_are_the_swept_spacings(drawings):
+    ax = drawings[1]["convergence"].axes[0]
     assert np.allclose(sorted(ax.get_xticks()), sorted(0.5 / np.array([3, 4])))
     assert not ax.xaxis.get_minorticklocs().size
 
