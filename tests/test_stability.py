@@ -14,7 +14,12 @@ from soilsph.run import Engine
 from soilsph.workflow import stability as catalogue
 
 CASES = catalogue.cases()
-PARAMS = [pytest.param(c, id=f"{c.number}-{c.title}", marks=[pytest.mark.slow] if c.heavy else []) for c in CASES]
+# Hundreds of TR-BDF2 steps, each four sparse LU solves: with the slow tests (and in the
+# pipeline's stability report), since test_integrators runs both stiff schemes a step
+# 1 % above the explicit limit against the matrix exponential.
+SLOW = {"trbdf2, step 1 % above the explicit limit"}
+PARAMS = [pytest.param(c, id=f"{c.number}-{c.title}", marks=[pytest.mark.slow] if c.heavy or c.title in SLOW else [])
+          for c in CASES]
 
 
 @pytest.mark.parametrize("case", PARAMS)
