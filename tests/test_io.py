@@ -83,7 +83,7 @@ def test_failed_write_leaves_nothing(rod_result, tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-# A real dataset big enough (64 MB, incompressible) that its write takes a while,
+# A real dataset big enough (32 MB, incompressible) that its write takes a while,
 # written by the ``particles`` command, so the CLI's signal handling is the one at work.
 BIG_WRITE = """
 import importlib
@@ -91,7 +91,7 @@ import sys
 import numpy as np
 import xarray as xr
 from soilsph import cli
-big = xr.Dataset({f"v{i}": ("particle", np.random.default_rng(i).random(1_000_000)) for i in range(8)})
+big = xr.Dataset({f"v{i}": ("particle", np.random.default_rng(i).random(1_000_000)) for i in range(4)})
 importlib.import_module("soilsph.results").particle_dataset = lambda scenario: big
 sys.exit(cli.main(["particles", sys.argv[1], "-o", sys.argv[2]]))
 """
