@@ -44,25 +44,20 @@ def system(plane, kind, forcing=None):
     return LinearSystem(op, LAMBDA, STRENGTH * p.source_fraction, *MOISTURE[kind], forcing=forcing)
 
 
-def dense_generator(plane, kind):
-    """A as a dense matrix: [[lambda L, 0], [D_T L, D_w L]] with moisture."""
-    lap = plane[2]
-    if kind == "heat":
-        return LAMBDA * lap
-    return np.block([[LAMBDA * lap, np.zeros_like(lap)], [D_T * lap, D_W * lap]])
-
-
-def exact(plane, kind, outputs, rate_at=None, change_points=()):
-    """u at each output from rest, piece by piece between the change points, by
-    expm([[A, b], [0, 0]] dt) [u; 1]; ``rate_at(t)`` is the source on the piece from t."""
-    a = dense_generator(plane, kind)
-    n, m = plane[1].size, a.shape[0]
-    source = system(plane, kind).source
+def exact(lap, sy, outputs, rate_at=None, change_points=()):
+    """``sy``'s u at each output from rest (``lap``: its L, dense), piece by piece between
+    the change points, by expm([[A, b], [0, 0]] dt) [u; 1], with A = [[lambda L, 0],
+    [D_T L, D_w L]]; ``rate_at(t)`` is the source on the piece from t (default: sy.source)."""
+    a = sy.thermal_diffusivity * lap
+    if sy.has_moisture:
+        a = np.block([[a, np.zeros_like(lap)],
+                      [sy.thermal_moisture_diffusivity * lap, sy.moisture_diffusivity * lap]])
+    n, m = lap.shape[0], a.shape[0]
     u, t, out = np.zeros(m), 0.0, []
     for cut in sorted({*outputs, *change_points}):
         aug = np.zeros((m + 1, m + 1))
         aug[:m, :m] = a
-        aug[:n, m] = source if rate_at is None else rate_at(t)
+        aug[:n, m] = sy.source if rate_at is None else rate_at(t)
         u = (expm((cut - t) * aug) @ np.append(u, 1.0))[:m]
         t = cut
         if cut in outputs:
@@ -70,12 +65,18 @@ def exact(plane, kind, outputs, rate_at=None, change_points=()):
     return np.array(out)
 
 
-def run(integrator, kind, outputs):
+def run(integrator, outputs):
     """The integrator's outputs from rest, theta and w side by side."""
     n = integrator.system.source.size
-    state = State(np.zeros(n), np.zeros(n) if kind == "coupled" else None)
+    state = State(np.zeros(n), np.zeros(n) if integrator.system.has_moisture else None)
     return np.array([np.concatenate([theta] + ([] if w is None else [w])).copy()
                      for _, theta, w in integrator.run(state, outputs)])
+
+
+def at_its_step(name, sy):
+    """Integrator ``name`` on ``sy`` at the step ACCURACY states for it."""
+    factor = ACCURACY[name][0]
+    return INTEGRATORS[name](sy, None if factor is None else factor * sy.explicit_step_limit())
 
 
 def errors(numerical, reference, n):
@@ -92,19 +93,20 @@ def test_every_integrator_has_its_accuracy_stated():
 @pytest.mark.parametrize("name", sorted(INTEGRATORS))
 def test_every_integrator_matches_the_matrix_exponential(plane, name, kind):
     factor, bound, order = ACCURACY[name]
-    limit = system(plane, kind).explicit_step_limit()
+    sy = system(plane, kind)
+    limit = sy.explicit_step_limit()
     outputs = [8 * limit, 16 * limit, 32 * limit]
-    reference = exact(plane, kind, outputs)
-    integrator = INTEGRATORS[name](system(plane, kind), None if factor is None else factor * limit)
-    err = errors(run(integrator, kind, outputs), reference, plane[1].size)
+    reference = exact(plane[2], sy, outputs)
+    integrator = at_its_step(name, sy)
+    err = errors(run(integrator, outputs), reference, plane[1].size)
     assert max(err) < bound, err
     if order is None:
         return
     # Halving the step shrinks the error by the scheme's order (1 for Euler, 2 otherwise).
-    half = INTEGRATORS[name](system(plane, kind), 0.5 * factor * limit)
+    half = INTEGRATORS[name](sy, 0.5 * factor * limit)
     if name == "rkl2":
         assert half.stages(half.step) == integrator.stages(integrator.step) == 3
-    err_half = errors(run(half, kind, outputs), reference, plane[1].size)
+    err_half = errors(run(half, outputs), reference, plane[1].size)
     measured = np.log2(np.array(err) / np.array(err_half))
     assert measured.min() > (0.9 if order == 1 else 1.7), measured
 
@@ -118,11 +120,11 @@ def test_a_source_that_is_one_mode_decays_as_its_closed_form(plane, name):
     root = np.sqrt(op.volume)
     mu, q = np.linalg.eigh(root[:, None] * lap / root[None, :])
     mode = q[:, -1] / root  # the eigenvalue closest to zero: smooth, one sign
-    factor, bound, _ = ACCURACY[name]
+    bound = ACCURACY[name][1]
     sy = LinearSystem(op, LAMBDA, STRENGTH * mode, D_W, D_T)
     limit = sy.explicit_step_limit()
     outputs = [8 * limit, 32 * limit]
-    got = run(INTEGRATORS[name](sy, None if factor is None else factor * limit), "coupled", outputs)
+    got = run(at_its_step(name, sy), outputs)
     grow = lambda k, t: np.expm1(k * mu[-1] * t) / (k * mu[-1])  # noqa: E731
     t = np.array(outputs)[:, None]
     theta = STRENGTH * grow(LAMBDA, t) * mode
@@ -151,14 +153,55 @@ def test_the_stiff_schemes_step_just_above_the_explicit_limit_accurately(plane, 
     sy = system(plane, "coupled")
     limit = sy.explicit_step_limit()
     outputs = [8 * limit, 16 * limit, 32 * limit]
-    got = run(INTEGRATORS[name](sy, 1.01 * limit), "coupled", outputs)
-    assert max(errors(got, exact(plane, "coupled", outputs), plane[1].size)) < ACCURACY[name][1]
+    got = run(INTEGRATORS[name](sy, 1.01 * limit), outputs)
+    assert max(errors(got, exact(plane[2], sy, outputs), plane[1].size)) < ACCURACY[name][1]
+
+
+# Stiff moisture, as in the first case of the stability catalogue: D_w a thousand times
+# lambda (D_w then sets the explicit limit) stepped at 2,000 limits, and a thousandth of
+# lambda (lambda sets it) at 20; outputs after 8, 16 and 32 steps.  Euler is refused.
+STIFF = {"fast": (1e3 * LAMBDA, 2000.0), "slow": (1e-3 * LAMBDA, 20.0)}
+STIFF_BOUND = {("fast", "trbdf2"): 1e-3, ("fast", "rkl2"): 1e-3, ("slow", "trbdf2"): 1e-3, ("slow", "rkl2"): 1e-2,
+               ("fast", "krylov"): ACCURACY["krylov"][1], ("slow", "krylov"): ACCURACY["krylov"][1]}
+
+
+@pytest.mark.parametrize("moisture", sorted(STIFF))
+@pytest.mark.parametrize("name", sorted(INTEGRATORS))
+def test_stiff_moisture_far_above_the_explicit_limit(plane, name, moisture):
+    p, op, lap = plane
+    d_w, factor = STIFF[moisture]
+    sy = LinearSystem(op, LAMBDA, STRENGTH * p.source_fraction, d_w, D_T)
+    step = factor * sy.explicit_step_limit()
+    if name == "euler":
+        with pytest.raises(StepRefused):
+            INTEGRATORS[name](sy, step)
+        return
+    outputs = [8 * step, 16 * step, 32 * step]
+    got = run(INTEGRATORS[name](sy, None if name == "krylov" else step), outputs)
+    assert max(errors(got, exact(lap, sy, outputs), op.size)) < STIFF_BOUND[moisture, name]
+
+
+@pytest.mark.parametrize("name", sorted(INTEGRATORS))
+def test_without_coupling_the_water_content_stays_exactly_unchanged(plane, name):
+    p, op, _ = plane
+    sy = LinearSystem(op, LAMBDA, STRENGTH * p.source_fraction, D_W, 0.0)
+    limit = sy.explicit_step_limit()
+    got = run(at_its_step(name, sy), [8 * limit, 16 * limit])
+    assert np.all(got[:, op.size:] == 0.0) and got[:, : op.size].max() > 0.0
+
+
+@pytest.mark.parametrize("kind", sorted(MOISTURE))
+@pytest.mark.parametrize("name", sorted(INTEGRATORS))
+def test_without_a_source_nothing_changes(plane, name, kind):
+    _, op, _ = plane
+    sy = LinearSystem(op, LAMBDA, np.zeros(op.size), *MOISTURE[kind])
+    assert np.all(run(at_its_step(name, sy), [8 * sy.explicit_step_limit()]) == 0.0)
 
 
 def test_a_step_that_divides_the_interval_in_exact_arithmetic_takes_that_many_steps(plane):
     # 0.1 * 3 / 0.1 is 3.0000000000000004 in floating point: still 3 steps, not 4.
     euler = INTEGRATORS["euler"](system(plane, "heat"), 0.1)
-    run(euler, "heat", [0.1 * 3, 0.1 * 7])
+    run(euler, [0.1 * 3, 0.1 * 7])
     assert euler.steps == 7
 
 
@@ -167,10 +210,10 @@ def test_rkl2_takes_sixteen_steps_per_output_unless_the_limits_cap_them(plane):
     limit = sy.explicit_step_limit()
     rkl2 = RKL2(sy, None)
     # Intervals of 8 and 4,000 limits: 16 steps, then 4,000 / 100 = 40.
-    run(rkl2, "heat", [8 * limit, 4008 * limit])
+    run(rkl2, [8 * limit, 4008 * limit])
     assert rkl2.steps == RKL2.steps_per_output + 40
     given = RKL2(system(plane, "heat"), 8 * limit)
-    run(given, "heat", [8 * limit, 4008 * limit])
+    run(given, [8 * limit, 4008 * limit])
     assert given.steps == 1 + 500  # a given step is taken as given
 
 
@@ -190,10 +233,9 @@ COUNTS = {"euler": ((1, 1), (0, 0)), "trbdf2": ((1, 4), (2, 4)), "rkl2": (("stag
 @pytest.mark.parametrize("name", sorted(INTEGRATORS))
 def test_operator_applications_and_solves_are_counted_per_step(plane, name, kind):
     assert set(COUNTS) == set(INTEGRATORS), "state the new integrator's counts in COUNTS"
-    factor = ACCURACY[name][0]
     sy = system(plane, kind)
-    integrator = INTEGRATORS[name](sy, None if factor is None else factor * sy.explicit_step_limit())
-    run(integrator, kind, [integrator.system.explicit_step_limit() * 16])
+    integrator = at_its_step(name, sy)
+    run(integrator, [16 * sy.explicit_step_limit()])
     coupled = kind == "coupled"
     per_step, solves = COUNTS[name][0][coupled], COUNTS[name][1][coupled]
     per_step = stages(integrator) if per_step == "stages" else per_step
@@ -208,7 +250,7 @@ def test_krylov_refuses_a_basis_that_does_not_converge(plane, monkeypatch):
     monkeypatch.setattr(Krylov, "tolerance", 0.0)
     monkeypatch.setattr(Krylov, "most", 40)
     with pytest.raises(StabilityError, match="did not converge in 40 vectors"):
-        run(Krylov(system(plane, "heat"), None), "heat", [DAY])
+        run(Krylov(system(plane, "heat"), None), [DAY])
 
 
 # A load that changes in time: the centre disk on for 0.6 of every day, and the particles
@@ -229,11 +271,9 @@ def forcing(plane):
 @pytest.fixture(scope="module")
 def scheduled_exact(plane):
     f = forcing(plane)
-    out = {}
-    for kind in MOISTURE:
-        out[kind] = exact(plane, kind, SCHEDULED_OUTPUTS, lambda t: f.rate(t, np.empty(plane[1].size)),
-                          f.change_points(0.0, SCHEDULED_OUTPUTS[-1]))
-    return out
+    rate_at = lambda t: f.rate(t, np.empty(plane[1].size))  # noqa: E731
+    return {kind: exact(plane[2], system(plane, kind), SCHEDULED_OUTPUTS, rate_at,
+                        f.change_points(0.0, SCHEDULED_OUTPUTS[-1])) for kind in MOISTURE}
 
 
 @pytest.mark.parametrize("kind", sorted(MOISTURE))
@@ -251,7 +291,7 @@ def test_steps_land_on_every_output_and_every_change_point(plane, scheduled_exac
         advance(state, t0, t1, chunk_done)
 
     monkeypatch.setattr(integrator, "advance", recorded)
-    got = run(integrator, kind, SCHEDULED_OUTPUTS)
+    got = run(integrator, SCHEDULED_OUTPUTS)
     cuts = [0.0, *sorted({*SCHEDULED_OUTPUTS, *f.change_points(0.0, SCHEDULED_OUTPUTS[-1])})]
     assert pieces == list(zip(cuts[:-1], cuts[1:]))
     assert integrator.steps == sum(math.ceil((b - a) / step) for a, b in pieces)
@@ -262,11 +302,11 @@ def test_steps_land_on_every_output_and_every_change_point(plane, scheduled_exac
 def test_krylov_superposes_one_response_per_source_over_its_jumps(plane, scheduled_exact, kind):
     sy = system(plane, kind, forcing=forcing(plane))
     krylov = Krylov(sy, None)
-    got = run(krylov, kind, SCHEDULED_OUTPUTS)
+    got = run(krylov, SCHEDULED_OUTPUTS)
     assert max(errors(got, scheduled_exact[kind], plane[1].size)) < ACCURACY["krylov"][1]
     # The cost does not grow with the number of changes: each source's basis is built
     # once, as long as that of the same source held constant.
     constant = Forcing(forcing(plane).patterns, tuple(Schedule.constant(s.largest) for s in SCHEDULES))
     steady = Krylov(system(plane, kind, forcing=constant), None)
-    run(steady, kind, SCHEDULED_OUTPUTS)
+    run(steady, SCHEDULED_OUTPUTS)
     assert krylov.steps <= steady.steps

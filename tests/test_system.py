@@ -139,7 +139,8 @@ def test_a_priori_bounds_hold_along_a_run_and_are_those_stated(small, moisture):
 # Two sources on some of the particles, one switched on and off daily, one on from 0.3 d;
 # both change at 0.6 d.
 PATTERNS = np.array([[1.0, 0.5, 0.0, 0.0], [0.0, 0.25, 1.0, 0.0]])
-SCHEDULES = (Schedule((0.0, 0.6 * DAY), (2e-4, 0.0), period=DAY), Schedule((0.0, 0.3 * DAY, 0.6 * DAY), (0.0, 1e-4, 3e-4)))
+SCHEDULES = (Schedule((0.0, 0.6 * DAY), (2e-4, 0.0), period=DAY),
+             Schedule((0.0, 0.3 * DAY, 0.6 * DAY), (0.0, 1e-4, 3e-4)))
 
 
 @pytest.mark.parametrize("t, strengths", [
