@@ -14,10 +14,15 @@ from soilsph.run import Engine
 from soilsph.workflow import stability as catalogue
 
 CASES = catalogue.cases()
-# Hundreds of TR-BDF2 steps, each four sparse LU solves: with the slow tests (and in the
-# pipeline's stability report), since test_integrators runs both stiff schemes a step
-# 1 % above the explicit limit against the matrix exponential.
-SLOW = {"trbdf2, step 1 % above the explicit limit"}
+# The cases bound by TR-BDF2's sparse LU factorisations and solves on 8,000 unknowns, or
+# by RKL2's hundred-stage steps, run with the slow tests and in the pipeline's stability
+# report.  test_integrators checks each property against the matrix exponential on 200
+# particles: stiff moisture either way far above the explicit limit, w exactly unchanged
+# without coupling, nothing at all without a source, a step just above the limit.
+SLOW = {"D_w/lambda = 1e3, trbdf2, step 2000 x explicit limit", "D_w/lambda = 1e3, rkl2, step 2000 x explicit limit",
+        "D_w/lambda = 1e-3, trbdf2, step 20 x explicit limit", "D_T = 0 (trbdf2)", "phi = 0 (trbdf2)",
+        "trbdf2, step 1 % above the explicit limit"}
+assert SLOW <= {c.title for c in CASES}, "a case named in SLOW is not in the catalogue"
 PARAMS = [pytest.param(c, id=f"{c.number}-{c.title}", marks=[pytest.mark.slow] if c.heavy or c.title in SLOW else [])
           for c in CASES]
 
