@@ -4,7 +4,7 @@ and moisture, in a disk held at its initial state."""
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Literal
+from typing import Literal
 
 import numpy as np
 from pydantic import Field

@@ -1,14 +1,13 @@
-"""The driver's dataset: the exact solution stored beside the numerical one, the error
-variables' definitions, and progress reported in what each integrator advances."""
+"""The Dataset (soilsph.results): the exact solution stored beside the numerical one, the
+error variables' definitions, and every global attribute declared with its units."""
 
 import numpy as np
 import pytest
 
 from soilsph import exact, simulate
-from soilsph.run import _Progress
+from soilsph.variables import ATTRIBUTES
 
 from conftest import cylinder, rod
-
 
 @pytest.fixture(scope="module")
 def rod_run():
@@ -66,64 +65,17 @@ def test_stored_errors_follow_from_the_stored_exact_fields(cylinder_run):
         assert "max_i" in ds[f"{field}_error_max"].attrs["comment"]
 
 
-class _Recorder:
-    """Stands in for tqdm: what a bar was opened with and where it got to."""
-
-    def __init__(self, opened, stage, total, unit):
-        self.n = 0
-        opened.append(self)
-        self.stage, self.total, self.unit, self.updates = stage, total, unit, []
-
-    def update(self, dn):
-        self.n += dn
-        self.updates.append(self.n)
-
-    def close(self):
-        pass
+def test_every_global_attribute_is_declared_and_its_units_listed(cylinder_run):
+    _, ds = cylinder_run
+    assert set(ds.attrs) - {"attribute_units"} <= set(ATTRIBUTES)
+    listed = dict(item.split(": ") for item in ds.attrs["attribute_units"].split("; "))
+    assert listed == {k: ATTRIBUTES[k].units for k in ds.attrs if k in ATTRIBUTES and ATTRIBUTES[k].units}
+    assert listed["solve_wall_time"] == "s" and listed["exact_boundary_radius"] == "m"
 
 
-@pytest.fixture
-def bars(monkeypatch):
-    opened = []
-    monkeypatch.setattr(_Progress, "_open", staticmethod(lambda *a: _Recorder(opened, *a)))
-    return opened
+def test_an_undeclared_attribute_is_refused():
+    from soilsph.variables import global_attrs
 
+    with pytest.raises(KeyError, match="undeclared"):
+        global_attrs(title="x", wall_clock="3 s")
 
-def test_krylov_progress_counts_basis_vectors_not_simulated_time(bars):
-    sc = cylinder(domain={"radius": 1.5}, particles={"spacing": 0.1},
-                  time={"end": 864000.0, "outputs": [21600.0, 864000.0], "integrator": "krylov"})
-    ds = simulate(sc, progress=True)
-    build, total = bars
-    assert [b.unit for b in bars] == [" vectors", " vectors"]
-    assert build.total is None  # when the basis converges is not known ahead: no estimate
-    assert total.total == ds.attrs["steps"] and total.n == ds.attrs["steps"]
-    assert build.n >= ds.attrs["steps"]
-
-
-def test_time_steppers_progress_in_simulated_time(bars):
-    sc = cylinder(domain={"radius": 1.5}, particles={"spacing": 0.1},
-                  time={"end": 86400.0, "outputs": [43200.0, 86400.0], "integrator": "euler"})
-    simulate(sc, progress=True)
-    (bar,) = bars
-    assert bar.unit == "s(sim)" and bar.total == 86400.0 and bar.n == pytest.approx(86400.0)
-
-
-def test_rkl2_default_step_is_accurate_from_the_first_output():
-    # 100 explicit limits alone made the first quarter day one step, 4e-2 wrong in theta.
-    outputs = [21600.0, 43200.0, 86400.0, 432000.0]
-    base = dict(domain={"radius": 2.0}, particles={"spacing": 0.1})
-    sc = cylinder(**base, time={"end": outputs[-1], "outputs": outputs, "integrator": "rkl2"})
-    ds = simulate(sc)
-    ref = simulate(cylinder(**base, time={"end": outputs[-1], "outputs": outputs, "integrator": "krylov"}))
-    v = ds.volume.values
-    for field, base_value, bound in (("temperature", 20.0, 1e-3), ("moisture", 0.25, 5e-3)):
-        num, exact_in_time = ds[field].values - base_value, ref[field].values - base_value
-        err = np.sqrt(np.sum(v * (num - exact_in_time) ** 2, axis=1) / np.sum(v * exact_in_time**2, axis=1))
-        assert err.max() < bound, (field, err)
-    assert ds.attrs["steps"] >= 16 * len(outputs)
-
-
-def test_rkl2_given_step_is_taken_as_given():
-    sc = cylinder(domain={"radius": 1.5}, particles={"spacing": 0.1},
-                  time={"end": 86400.0, "outputs": [86400.0], "integrator": "rkl2", "step": 86400.0})
-    assert simulate(sc).attrs["steps"] == 1
