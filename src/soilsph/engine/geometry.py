@@ -96,10 +96,17 @@ def _quadrant_disk_area(x: np.ndarray, y: np.ndarray, radius: float) -> np.ndarr
 
 
 def _square_disk_fraction(centre: np.ndarray, side: float, radius: float) -> np.ndarray:
-    x0, x1 = centre[:, 0] - side / 2, centre[:, 0] + side / 2
-    y0, y1 = centre[:, 1] - side / 2, centre[:, 1] + side / 2
+    # Only cells whose columns meet the disk's are summed: for any other, both x edges
+    # clip to the same radius and the four areas cancel to exactly 0, so leaving it 0 is
+    # the same number, without the transcendental functions over the whole domain.
+    out = np.zeros(len(centre))
+    strip = np.abs(centre[:, 0]) - side / 2 < radius
+    cx, cy = centre[strip, 0], centre[strip, 1]
+    x0, x1 = cx - side / 2, cx + side / 2
+    y0, y1 = cy - side / 2, cy + side / 2
     q = lambda x, y: _quadrant_disk_area(x, y, radius)  # noqa: E731
-    return (q(x1, y1) - q(x0, y1) - q(x1, y0) + q(x0, y0)) / side**2
+    out[strip] = (q(x1, y1) - q(x0, y1) - q(x1, y0) + q(x0, y0)) / side**2
+    return out
 
 
 def _centre_rule(distance: np.ndarray, limit: float) -> np.ndarray:
