@@ -373,22 +373,28 @@ def stencil_lanczos_step(op, v, v_prev, beta, u):
     partial = np.empty(rows)
     for r in nb.prange(rows):
         _stencil_row(op, r, v, u)
-        first = op[0][r]
-        for t in range(op[1][r]):
-            u[first + t] -= beta * v_prev[first + t]
-        partial[r] = _row_dot(v, u, first, op[1][r])
-    alpha = 0.0
-    for r in range(rows):
-        alpha += partial[r]
+        partial[r] = _row_update_dot(op, r, u, beta, v_prev, v)
+    alpha = _in_order(partial)
     for r in nb.prange(rows):
-        first = op[0][r]
-        for t in range(op[1][r]):
-            u[first + t] -= alpha * v[first + t]
-        partial[r] = _row_dot(u, u, first, op[1][r])
-    norm = 0.0
-    for r in range(rows):
-        norm += partial[r]
-    return alpha, np.sqrt(norm)
+        partial[r] = _row_update_dot(op, r, u, alpha, v, u)
+    return alpha, np.sqrt(_in_order(partial))
+
+
+@nb.njit(inline="always")
+def _row_update_dot(op, r, u, c, x, y):
+    """u -= c x on lattice row r, then the row's sum of y u."""
+    first, n = op[0][r], op[1][r]
+    for t in range(n):
+        u[first + t] -= c * x[first + t]
+    return _row_dot(y, u, first, n)
+
+
+@nb.njit(inline="always")
+def _in_order(values):
+    total = 0.0
+    for k in range(values.size):
+        total += values[k]
+    return total
 
 
 @nb.njit(inline="always")
