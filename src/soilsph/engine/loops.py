@@ -221,10 +221,11 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 #   9 diagonal (kinds): -sum of the weights; 10 edge (2): the sign of the images beyond
 #     a row's first and last columns, 0 where beyond is held.
 #
-# A row's sum runs over the offsets in groups of four sharing one pass over the columns
-# that all four read inside their source rows: the row being summed stays in registers
-# and cache for four offsets instead of one, where the loads and stores of a pass per
-# offset would limit it.  What lies outside that common run (the ends of shorter rows,
+# A row's sum runs over the offsets in groups of eight (then four) sharing one pass over
+# the columns that all of them read inside their source rows: the row being summed is
+# loaded and stored once per group instead of once per offset, whose loads and stores
+# would otherwise limit it (eight were about a sixth faster than four when tried, on a
+# shared machine).  What lies outside that common run (the ends of shorter rows,
 # the images past a row's ends) follows offset by offset.
 
 
@@ -238,6 +239,13 @@ def _axpy(out, o, field, p, c, m):
 def _axpy4(out, o, field, p0, p1, p2, p3, c0, c1, c2, c3, m):
     for t in range(m):
         out[o + t] += (c0 * field[p0 + t] + c1 * field[p1 + t]) + (c2 * field[p2 + t] + c3 * field[p3 + t])
+
+
+@nb.njit(inline="always")
+def _axpy8(out, o, field, p0, p1, p2, p3, p4, p5, p6, p7, c0, c1, c2, c3, c4, c5, c6, c7, m):
+    for t in range(m):
+        out[o + t] += (((c0 * field[p0 + t] + c1 * field[p1 + t]) + (c2 * field[p2 + t] + c3 * field[p3 + t]))
+                       + ((c4 * field[p4 + t] + c5 * field[p5 + t]) + (c6 * field[p6 + t] + c7 * field[p7 + t])))
 
 
 @nb.njit(inline="always")
@@ -291,7 +299,27 @@ def _stencil_row(op, r, field, out):
         out[start + t] = d * field[start + t]
     count = op[8].shape[1]
     k = 0
-    while k + 4 <= count:
+    while k + 8 <= count:
+        c0, p0, a0, b0, _, _, _ = _segment(op, r, kind, k, n)
+        c1, p1, a1, b1, _, _, _ = _segment(op, r, kind, k + 1, n)
+        c2, p2, a2, b2, _, _, _ = _segment(op, r, kind, k + 2, n)
+        c3, p3, a3, b3, _, _, _ = _segment(op, r, kind, k + 3, n)
+        c4, p4, a4, b4, _, _, _ = _segment(op, r, kind, k + 4, n)
+        c5, p5, a5, b5, _, _, _ = _segment(op, r, kind, k + 5, n)
+        c6, p6, a6, b6, _, _, _ = _segment(op, r, kind, k + 6, n)
+        c7, p7, a7, b7, _, _, _ = _segment(op, r, kind, k + 7, n)
+        lo = max(max(max(a0, a1), max(a2, a3)), max(max(a4, a5), max(a6, a7)))
+        hi = min(min(min(b0, b1), min(b2, b3)), min(min(b4, b5), min(b6, b7)))
+        if lo < hi:
+            _axpy8(out, start + np.uint64(lo), field, np.uint64(p0 + lo), np.uint64(p1 + lo), np.uint64(p2 + lo),
+                   np.uint64(p3 + lo), np.uint64(p4 + lo), np.uint64(p5 + lo), np.uint64(p6 + lo), np.uint64(p7 + lo),
+                   c0, c1, c2, c3, c4, c5, c6, c7, np.uint64(hi - lo))
+        else:
+            lo, hi = n, n
+        for j in range(8):
+            _outside(op, r, kind, k + j, n, lo, hi, field, out)
+        k += 8
+    if k + 4 <= count:
         c0, p0, a0, b0, _, _, _ = _segment(op, r, kind, k, n)
         c1, p1, a1, b1, _, _, _ = _segment(op, r, kind, k + 1, n)
         c2, p2, a2, b2, _, _, _ = _segment(op, r, kind, k + 2, n)
