@@ -12,6 +12,7 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import copy  # noqa: E402  (after the BLAS setting, like every import below)
+import functools
 import shutil
 import subprocess
 import sys
@@ -28,13 +29,20 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / SCENE_FOLDER
 
 
-def scene_dict(name: str) -> dict:
+@functools.cache
+def _scene_file(name: str) -> dict:
     return read_yaml(SCENES / f"{name}.yaml")
+
+
+def scene_dict(name: str) -> dict:
+    """The repository's scene file ``name`` as a mapping, a fresh copy to change.  Each file
+    is read once: the strict reader is pure Python, and hundreds of tests start from these."""
+    return copy.deepcopy(_scene_file(name))
 
 
 def scene(name: str, **changes) -> object:
     """The repository's scene ``name`` with nested overrides, e.g. particles={"arrangement": ...}."""
-    d = copy.deepcopy(scene_dict(name))
+    d = scene_dict(name)
     for key, value in changes.items():
         if isinstance(value, dict) and isinstance(d.get(key), dict):
             d[key].update(value)
