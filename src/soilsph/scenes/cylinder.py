@@ -22,11 +22,11 @@ _J0_FIRST_ZERO = 2.404825557695773
 class CylinderSource(SourceBlock):
     radius: Length = Field(description="R, m")
 
-    size, symbol, extent = "radius", "R", "diameter 2 * radius"
-
     @staticmethod
     def area_of(size):
         return math.pi * size * size
+
+    size, symbol, extent = "radius", "R", "diameter 2 * radius"
 
 
 class CylinderDomain(DomainBlock):
@@ -38,10 +38,10 @@ class CylinderDomain(DomainBlock):
 class Cylinder(OneSource, CoupledScene):
     """Paper section 4: a cylindrical heat source in unsaturated soil, heat and moisture."""
 
-    scene: Literal["cylinder"]
     source: CylinderSource
     domain: CylinderDomain
     particles: PlaneParticles
+    scene: Literal["cylinder"]
 
     def domain_particles(self) -> float:
         return math.pi * (self.domain.radius / self.particles.spacing) ** 2
