@@ -172,17 +172,22 @@ class OneSource:
         if src.width >= getattr(domain, domain.size):
             raise FieldProblem(f"source.{src.size}", f"must be smaller than domain.{domain.size}")
         extent, spacing = src.extent_sizes * src.width, self.particles.spacing
-        if extent < MIN_SPACINGS_PER_SOURCE * spacing:
-            raise FieldProblem(
-                "particles.spacing",
-                f"the source ({src.extent} = {shown(extent)} m) is not resolved by particles.spacing = "
-                f"{shown(spacing)} m: the spacing must be at most {shown(extent / MIN_SPACINGS_PER_SOURCE, 'down')} m",
-            )
-        count = self.domain_particles()
-        if count > MAX_PARTICLES:
-            raise FieldProblem(
-                "particles.spacing",
-                f"particles.spacing = {shown(spacing)} m fills {domain.words} with about "
-                f"{shown(count)} particles, more than the operator can index ({MAX_PARTICLES:.3g})",
-            )
+        check_resolved(f"the source ({src.extent} = {shown(extent)} m)", extent, spacing)
+        check_count(self.domain_particles(), domain.words, spacing)
         return self
+
+
+def check_resolved(what: str, width: float, spacing: float) -> None:
+    """Refuse a source ``width`` m across (``what``, in words) that the spacing does not resolve."""
+    if width < MIN_SPACINGS_PER_SOURCE * spacing:
+        raise FieldProblem("particles.spacing", f"{what} is not resolved by particles.spacing = {shown(spacing)} m: "
+                                                f"the spacing must be at most "
+                                                f"{shown(width / MIN_SPACINGS_PER_SOURCE, 'down')} m")
+
+
+def check_count(count: float, domain: str, spacing: float) -> None:
+    """Refuse a domain (``domain``, in words) holding more particles than the operator can index."""
+    if count > MAX_PARTICLES:
+        raise FieldProblem("particles.spacing", f"particles.spacing = {shown(spacing)} m fills {domain} with about "
+                                                f"{shown(count)} particles, more than the operator can index "
+                                                f"({MAX_PARTICLES:.3g})")

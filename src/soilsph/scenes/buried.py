@@ -17,10 +17,10 @@ import numpy as np
 from pydantic import BeforeValidator, Field, model_validator
 
 from ..engine import geometry
-from ..parameters import MAX_PARTICLES, MIN_SPACINGS_PER_SOURCE, EDGE_DOC, POWER_DOC, EdgeKind, FieldProblem, \
+from ..parameters import EDGE_DOC, POWER_DOC, EdgeKind, FieldProblem, \
     Length, Load, LoadSchedule, Model, ParticleBlock, Position, PowerLoad, WithAlternatives, disk_area, load_schedule, \
     shown
-from .base import CoupledScene, powers_as_strengths
+from .base import CoupledScene, check_count, check_resolved, powers_as_strengths
 
 #: Schedules may repeat; beyond this many load changes before time.end a run lands on
 #: more change points (and a Krylov run superposes more shifted responses) than a
@@ -153,22 +153,15 @@ class Buried(CoupledScene):
                 f"the spacing must be {shown(measure)} m / k for a whole number k" + (f", e.g. {nearest} m" if nearest
                                                                                         else "")))
         smallest = min(self.sources, key=lambda s: s.radius)
-        if 2.0 * smallest.radius < MIN_SPACINGS_PER_SOURCE * spacing:
-            k = self.sources.index(smallest)
-            raise FieldProblem("particles.spacing", (
-                f"sources.{k} ({smallest.name}, diameter {shown(2.0 * smallest.radius)} m) is not resolved by "
-                f"particles.spacing = {shown(spacing)} m: the spacing must be at most "
-                f"{shown(2.0 * smallest.radius / MIN_SPACINGS_PER_SOURCE, 'down')} m"))
+        k = self.sources.index(smallest)
+        check_resolved(f"sources.{k} ({smallest.name}, diameter {shown(2.0 * smallest.radius)} m)",
+                       2.0 * smallest.radius, spacing)
         reach = self.far_depth()
         for name, size in (("domain.half_width", width), ("domain.depth", d.depth)):
             if size < reach:  # images of images would be needed
                 raise FieldProblem(name, f"the soil is {shown(size)} m across, less than the kernel's reach "
                                          f"{shown(reach)} m")
-        count = width * d.depth / spacing / spacing
-        if count > MAX_PARTICLES:
-            raise FieldProblem("particles.spacing", f"particles.spacing = {shown(spacing)} m fills the rectangle with "
-                                                    f"about {shown(count)} particles, more than the operator can "
-                                                    f"index ({MAX_PARTICLES:.3g})")
+        check_count(width * d.depth / spacing / spacing, "the rectangle", spacing)
         return self
 
     # -- what the rest asks ----------------------------------------------------------------
