@@ -14,6 +14,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import copy  # noqa: E402  (after the BLAS setting, like every import below)
 import functools
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +25,13 @@ import yaml
 from soilsph import parse_scenario
 from soilsph.scenario import read_yaml
 from soilsph.workflow.config import SCENE_FOLDER, scene_file
+
+# The stop-signal tests play a user pressing Ctrl-C at a terminal.  A test run started in
+# the background by a script (`pytest &`, as CI runners and nohup do) inherits SIGINT
+# ignored, which Python, and soilsph after it, rightly keep ignored in every child; put
+# the terminal's disposition back so these tests see what that user sees.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / SCENE_FOLDER

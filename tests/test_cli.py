@@ -452,6 +452,21 @@ def test_a_stop_signal_at_any_moment_is_one_line_and_leaves_nothing(tmp_path, si
     assert not out.parent.exists() or os.listdir(out.parent) == []
 
 
+def test_a_signal_the_caller_ignores_stays_ignored():
+    """`nohup soilsph run ...` and a script's `soilsph run ... &` hand soilsph SIGHUP or
+    SIGINT ignored; catching it anyway would stop a run its user meant to keep going."""
+    from soilsph.cli import _catch_stop_signals
+    previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        restore = _catch_stop_signals()
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL  # caught
+        restore()
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    finally:
+        signal.signal(signal.SIGHUP, previous)
+
+
 def test_schema_into_a_closed_pipe_exits_quietly():
     proc = subprocess.Popen([sys.executable, "-m", "soilsph.cli", "schema"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE)
