@@ -111,3 +111,20 @@ def test_a_ratio_that_is_no_diffusivity_names_the_conductivity():
     d = as_conductivity("cylinder")
     d["material"].update(conductivity=1e5, heat_capacity=1e-2)
     _refused(d, r"material\.conductivity: conductivity / heat_capacity = 1e\+07 m\^2/s is no thermal diffusivity")
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_the_json_schema_accepts_either_form_and_asks_for_one(name):
+    """An editor checking a file against ``soilsph schema`` agrees with the reader: either
+    form is enough, and a block with neither is refused."""
+    jsonschema = pytest.importorskip("jsonschema")  # Snakemake's dependency
+    from soilsph.scenario import json_schema
+    check = jsonschema.Draft202012Validator(json.loads(json.dumps(json_schema()))).is_valid
+    given = as_conductivity(name, power=True)
+    assert check(scene_dict(name)) and check(given)
+    neither = copy.deepcopy(given)
+    del neither["material"]["conductivity"]
+    assert not check(neither)
+    neither = copy.deepcopy(scene_dict(name))
+    _sources(neither)[0].pop("strength")
+    assert not check(neither)

@@ -14,9 +14,13 @@ import os
 import signal
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from . import __version__
 from .errors import STOP_SIGNALS, Stopped
+
+if TYPE_CHECKING:  # argparse itself loads in parser(), after the signal handlers
+    import argparse
 
 EXIT_BAD_INPUT = 2
 EXIT_RUN_FAILED = 3

@@ -130,10 +130,27 @@ def _agree(a: float, b: float) -> bool:
 _ALTERNATIVES = ("conductivity", "heat_capacity", "power")
 
 
+def _any_form_schema(schema: dict, cls) -> None:
+    """In the JSON Schema, any one of a block's forms is enough: its validator derives the
+    others, so none of them is required alone."""
+    named = {name for form in cls.forms for name in form}
+    required = [name for name in schema.get("required", []) if name not in named]
+    if required:
+        schema["required"] = required
+    else:
+        schema.pop("required", None)
+    schema["anyOf"] = [{"required": list(form)} for form in cls.forms]
+
+
 class WithAlternatives(Model):
     """A block with alternative forms of one quantity: an alternative that is not known
     (None) is left out of the stored scenario, so a file written before they existed
     reads the same."""
+
+    model_config = ConfigDict(json_schema_extra=_any_form_schema)
+
+    #: The sets of fields each of which states the quantity (the first is the stored form).
+    forms: ClassVar[tuple[tuple[str, ...], ...]]
 
     @model_serializer(mode="wrap")
     def _known(self, handler):
@@ -141,6 +158,8 @@ class WithAlternatives(Model):
 
 
 class ThermalMaterial(WithAlternatives):
+    forms = (("thermal_diffusivity",), ("conductivity", "heat_capacity"))
+
     thermal_diffusivity: Diffusivity = Field(
         description="lambda, m^2/s; or give conductivity and heat_capacity, and lambda is their ratio")
     conductivity: Conductivity | None = Field(None, description="k, W/(m K): with heat_capacity, instead of "
@@ -253,6 +272,8 @@ POWER_DOC = ("W per metre of the source's length (per m^2 of the rod's cross-sec
 class SourceBlock(WithAlternatives):
     """A source's strength and how particles share it; each scene adds its size, the one
     field named by ``size``, which a sweep's ``spacing_ratio`` divides."""
+
+    forms = (("strength",), ("power",))
 
     strength: Strength = Field(description="phi, K/s; or give power")
     power: Power | None = Field(None, description=POWER_DOC)

@@ -29,6 +29,8 @@ MAX_CHANGES = 1_000_000
 
 
 class BuriedSource(WithAlternatives):
+    forms = (("strength",), ("power",))
+
     name: str = Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$",
                       description="the source's label in results (letters, digits, _ . -)")
     x: Position = Field(description="m, across the soil; 0 is the middle")
