@@ -1,19 +1,24 @@
-"""Performance benchmark of the explicit step: ``python benchmarks/bench.py [--sizes 1e4 1e5 1e6]``.
+"""Performance benchmark of the explicit step: ``python benchmarks/bench.py [--sizes 1e4 1e5 1e6 1e7]``.
 
-For the paper's cylinder at R/10 (the domain radius grown to reach each particle count),
-it measures in one run:
+For the paper's cylinder at R/10 on the rectangular lattice (the domain radius grown to
+reach each particle count), it measures in one run, for both ways the engine applies the
+operator (CSR, and the stencil that the lattice takes by itself):
 
-- set-up time (arrangement, neighbour search, operator), the spectral bound apart, and
-  peak memory per particle, each size in its own process so its peak is its own;
-- particle-steps per second of the engine's fused explicit step, with float64 and with
-  float32 pair weights, on 1 and 2 threads, and of the scipy.sparse step a user would
-  write; and whether 1- and 2-thread results are identical to the last bit;
+- set-up time (arrangement; neighbour search and operator, or the stencil's table and
+  rows; source shares; the spectral bound) and peak memory per particle, each size and
+  path in its own process so its peak is its own; a size whose set-up would not fit in
+  this machine's memory, judged from the largest size measured before it, is refused
+  before anything is allocated;
+- particle-steps per second of the engine's fused explicit step: CSR with float64 and
+  with float32 pair weights, and the stencil, on 1 and 2 threads, and the scipy.sparse
+  step a user would write; and whether 1- and 2-thread results are identical to the last
+  bit;
 - the machine's memory bandwidth (a NumPy triad on 2 threads, one per round, the best
   kept), the bound it sets on particle-steps per second for the bytes a step must move,
   and the engine's ratio to it;
 - the same triad on one thread, against the bytes one thread of the step reads per
   second: a step that reads far less than one core can stream is limited by its work
-  per byte on that core, not by the shared memory.
+  per byte on that core, not by the shared memory; each case's limit is named from that.
 
 The step timings are the best of several rounds that visit every size and variant in
 turn, so that a slow spell of a shared machine does not land on one size alone.
@@ -25,6 +30,7 @@ import argparse
 import json
 import math
 import multiprocessing as mp
+import os
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -34,6 +40,11 @@ import numpy as np
 
 SPACING_RATIO = 10  # R / spacing, the paper's resolution for this project's default scene
 PRECISIONS = ("float64", "float32")
+#: Every variant timed: (name, path, weights); the stencil keeps float64 (a table of weights).
+VARIANTS = tuple((f"csr_{p}", "csr", p) for p in PRECISIONS) + (("stencil", "stencil", "float64"),)
+PATHS = ("csr", "stencil")
+#: A step that draws this share of the triad's bandwidth is limited by memory.
+MEMORY_BOUND_SHARE = 0.6
 SECONDS_PER_TIMING = 0.08  # long enough to swamp timer and thread start-up, short enough to repeat
 LINEAR_TOLERANCE = 1.30  # cost per particle-step may vary by this factor across sizes and count as linear
 
@@ -69,6 +80,16 @@ def step_bytes(n: int, nnz: int, weight_bytes: int) -> int:
     return nnz * (weight_bytes + 4) + n * (8 + 8 + 8) + n * 2 * 8 + n * 2 * 8
 
 
+def stencil_step_bytes(n: int) -> int:
+    """Bytes one coupled explicit step on the stencil must move: the source and both fields
+    read, both fields written (the weights are a table that stays in cache)."""
+    return n * 8 + n * 2 * 8 + n * 2 * 8
+
+
+def bytes_per_step(row, variant: str) -> int:
+    return row[f"step_bytes_{variant}"]
+
+
 def _scenario(target: int):
     from soilsph.scenario import load_scenario
     from soilsph.workflow.config import scene_file
@@ -76,7 +97,8 @@ def _scenario(target: int):
     scene = scene_file(Path(__file__).resolve().parents[1], "cylinder")
     spacing = load_scenario(scene).source.radius / SPACING_RATIO
     radius = spacing * math.sqrt(target / math.pi)
-    return load_scenario(scene, [f"particles.spacing={spacing}", f"domain.radius={radius}"])
+    return load_scenario(scene, [f"particles.spacing={spacing}", f"domain.radius={radius}",
+                                 "particles.arrangement=rectangular"])
 
 
 def _kernel(sc):
@@ -88,19 +110,20 @@ def _fields(n):
     return [np.random.default_rng(3).random(n), np.random.default_rng(4).random(n), np.empty(n), np.empty(n)]
 
 
-def _setup(target: int, out) -> None:
-    """Set-up times and peak memory for one size, in its own process."""
+def _setup(target: int, path: str, out) -> None:
+    """Set-up times and peak memory for one size on one path, in its own process."""
     import tracemalloc
 
     from soilsph.engine.integrators import euler_steps
-    from soilsph.engine.operator import assemble, neighbour_pairs, reach
+    from soilsph.engine.operator import assemble, build, neighbour_pairs, reach
     from soilsph.run import build_system
 
     sc = _scenario(target)
     # Compile every loop on a tiny problem first: compilation is not set-up.
     tiny = _scenario(500)
     tiny_parts = tiny.build_particles()
-    tiny_op = assemble(tiny_parts, *_kernel(tiny))
+    tiny_op = build(tiny_parts, *_kernel(tiny), path=path)
+    tiny_op.nnz
     tiny_system = build_system(tiny, tiny_parts, tiny_op)
     tiny_system.explicit_step_limit()
     euler_steps(tiny_system, 0.0, 2, *_fields(tiny_op.size))
@@ -110,37 +133,70 @@ def _setup(target: int, out) -> None:
     t0 = time.perf_counter()
     particles = sc.build_particles()
     t1 = time.perf_counter()
-    pairs = neighbour_pairs(particles.position, reach(particles, *_kernel(sc)))
-    t2 = time.perf_counter()
-    op = assemble(particles, *_kernel(sc), pairs=pairs)
-    del pairs
+    if path == "csr":
+        pairs = neighbour_pairs(particles.position, reach(particles, *_kernel(sc)))
+        t2 = time.perf_counter()
+        op = assemble(particles, *_kernel(sc), pairs=pairs)
+        del pairs
+    else:
+        t2 = t1  # no neighbour search
+        op = build(particles, *_kernel(sc), path="stencil")
+        op.nnz  # counted once, for the dataset's neighbour_entries
     t3 = time.perf_counter()
     system = build_system(sc, particles, op)
-    limit = system.explicit_step_limit()
     t4 = time.perf_counter()
+    limit = system.explicit_step_limit()
+    t5 = time.perf_counter()
     euler_steps(system, 0.5 * limit, 2, *_fields(op.size))
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     out.put({
-        "target": target, "particles": op.size, "neighbour_entries": op.nnz,
+        "target": target, "path": path, "particles": op.size, "neighbour_entries": op.nnz,
         "setup_arrangement_s": t1 - t0, "setup_neighbours_s": t2 - t1,
-        "setup_operator_s": t3 - t2, "setup_s": t3 - t0,
-        "spectral_bound_s": t4 - t3, "explicit_step_limit_s": limit,
+        "setup_operator_s": t3 - t2, "setup_source_s": t4 - t3, "setup_s": t4 - t0,
+        "spectral_bound_s": t5 - t4, "explicit_step_limit_s": limit,
         "peak_bytes_per_particle": peak / op.size,
     })
 
 
+def _available_bytes() -> float:
+    """Memory this machine has free for a set-up, bytes (Linux; inf where unknown)."""
+    try:
+        with open("/proc/meminfo") as f:
+            info = dict(line.split(":", 1) for line in f)
+        return float(info["MemAvailable"].split()[0]) * 1024
+    except (OSError, KeyError, ValueError):
+        return math.inf
+
+
 def measure_setup(sizes):
+    """One row per size that fits, with a set-up per path (``row["setup"][path]``); a
+    size whose set-up, at the largest measured size's bytes per particle, would not fit
+    is refused before any allocation and listed in the second return value."""
     ctx = mp.get_context("spawn")
-    rows = []
+    rows, refused = [], []
+    per_particle = {}
     for size in sizes:
-        q = ctx.Queue()
-        p = ctx.Process(target=_setup, args=(int(size), q))
-        p.start()
-        rows.append(q.get())
-        p.join()
-        print(f"  set-up measured: {rows[-1]['particles']:,} particles", file=sys.stderr, flush=True)
-    return rows
+        need = {path: per_particle[path] * size for path in per_particle}
+        if any(b > _available_bytes() for b in need.values()):
+            refused.append({"target": int(size), "needed_bytes": need, "available_bytes": _available_bytes()})
+            print(f"  set-up refused: {int(size):,} particles need {max(need.values()) / 1e9:.1f} GB, "
+                  f"{_available_bytes() / 1e9:.1f} GB free", file=sys.stderr, flush=True)
+            continue
+        row = {"target": int(size), "setup": {}}
+        for path in PATHS:
+            q = ctx.Queue()
+            p = ctx.Process(target=_setup, args=(int(size), path, q))
+            p.start()
+            row["setup"][path] = q.get()
+            p.join()
+            per_particle[path] = row["setup"][path]["peak_bytes_per_particle"]
+        row["particles"] = row["setup"]["csr"]["particles"]
+        assert row["setup"]["stencil"]["particles"] == row["particles"], "both paths on the same particles"
+        row["explicit_step_limit_s"] = row["setup"]["csr"]["explicit_step_limit_s"]
+        rows.append(row)
+        print(f"  set-up measured: {row['particles']:,} particles", file=sys.stderr, flush=True)
+    return rows, refused
 
 
 def _timing_cases(setup_rows):
@@ -148,20 +204,21 @@ def _timing_cases(setup_rows):
     import numba
 
     from soilsph.engine.integrators import euler_steps
-    from soilsph.engine.operator import assemble
+    from soilsph.engine.operator import build
     from soilsph.run import build_system
 
     cases = []
     for row in setup_rows:
         sc = _scenario(row["target"])
         particles = sc.build_particles()
-        assembled = assemble(particles, *_kernel(sc))
-        n = assembled.size
-        assert n == row["particles"], "the arrangement must be the one whose set-up was measured"
+        operators = {path: build(particles, *_kernel(sc), path=path) for path in PATHS}
+        n = row["particles"]
+        assert operators["csr"].size == n, "the arrangement must be the one whose set-up was measured"
         dt = 0.5 * row["explicit_step_limit_s"]
         row["variants"] = {}
-        for precision in PRECISIONS:
-            op = assembled.stored_as(precision)
+        one_thread = {}
+        for variant, path, precision in VARIANTS:
+            op = operators[path].stored_as(precision)
             system = build_system(sc, particles, op)
             finals = []
             for threads in (1, 2):
@@ -175,11 +232,17 @@ def _timing_cases(setup_rows):
                     numba.set_num_threads(threads)
                     euler_steps(system, dt, steps, *fields)
 
-                cases.append((row, f"{precision}_{threads}", run))
-            row[f"identical_{precision}"] = all(np.array_equal(a, b) for a, b in zip(*finals))
-            row[f"step_bytes_{precision}"] = step_bytes(n, op.nnz, op.weights.itemsize)
-        mat = assembled.matrix()
-        system = build_system(sc, particles, assembled)
+                cases.append((row, f"{variant}_{threads}", run))
+            row[f"identical_{variant}"] = all(np.array_equal(a, b) for a, b in zip(*finals))
+            one_thread[variant] = finals[0]
+            row[f"step_bytes_{variant}"] = (step_bytes(n, op.nnz, op.weights.itemsize) if path == "csr"
+                                            else stencil_step_bytes(n))
+        # The two paths on the same particles and steps: the stencil against CSR (float64).
+        row["stencil_vs_csr"] = max(float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+                                    for a, b in zip(one_thread["stencil"], one_thread["csr_float64"]))
+        csr = operators["csr"]
+        mat = csr.matrix()
+        system = build_system(sc, particles, csr)
         state = {"theta": np.random.default_rng(3).random(n), "w": np.random.default_rng(4).random(n)}
 
         def scipy_run(steps, mat=mat, system=system, state=state, dt=dt):
@@ -226,13 +289,22 @@ def measure_steps(setup_rows, rounds: int) -> dict[int, list[float]]:
     return bandwidths
 
 
-def growth(rows, precision: str) -> float:
+def growth(rows, variant: str) -> float:
     """Largest over smallest cost per particle-step (2 threads) across the sizes."""
-    per = [r["variants"][f"{precision}_2"]["seconds_per_step"] / r["particles"] for r in rows]
+    per = [r["variants"][f"{variant}_2"]["seconds_per_step"] / r["particles"] for r in rows]
     return max(per) / min(per)
 
 
-def table(rows, bandwidths) -> str:
+def limit(read_one: float, read_two: float, one_core: float, bandwidth: float) -> str:
+    """What limits a case, from the bytes its step moves per second against the triads."""
+    if read_two >= MEMORY_BOUND_SHARE * bandwidth:
+        return f"memory ({read_two / bandwidth:.0%} of the 2-thread triad)"
+    if read_one >= MEMORY_BOUND_SHARE * one_core:
+        return f"one core's memory stream ({read_one / one_core:.0%} of the 1-thread triad)"
+    return f"work per particle on each core ({read_one / one_core:.0%} of the 1-thread triad)"
+
+
+def table(rows, bandwidths, refused=()) -> str:
     bandwidth, rounds = max(bandwidths[2]), len(bandwidths[2])
     one_core = max(bandwidths[1])
 
@@ -240,101 +312,111 @@ def table(rows, bandwidths) -> str:
         return r["particles"] / r["variants"][name]["seconds_per_step"] / 1e6
 
     lines = [
-        "# soilsph benchmark: the explicit step of the cylinder (R/10, heat and moisture)",
+        "# soilsph benchmark: the explicit step of the cylinder (R/10, rectangular lattice, heat and moisture)",
         "",
         "## Set-up and memory",
         "",
-        ("Set-up is what a run does before it can step: the particle arrangement, the "
-        "neighbour search (a KD-tree) and the operator (pair weights and CSR arrays); then "
-        "the spectral bound (the stable step, by Lanczos), listed apart.  Peak memory "
-        "counts every NumPy array alive during set-up and two steps (float64 weights)."),
+        ("Set-up is what a run does before it can step: the particle arrangement; on CSR the "
+         "neighbour search (a KD-tree) and the operator (pair weights and CSR arrays), on the "
+         "stencil its table and rows (no neighbour search); the source shares; then the "
+         "spectral bound (the stable step, by Lanczos).  Peak memory counts every NumPy array "
+         "alive during set-up and two steps (float64 weights)."),
         "",
-        ("| particles | neighbour entries per particle | arrangement (s) | neighbour search (s) | "
-        "operator (s) | set-up total (s) | spectral bound (s) | set-up and bound (s) | "
-        "peak memory (B/particle) |"),
-        "|" + " --- |" * 9,
+        ("| particles | path | neighbour entries per particle | arrangement (s) | neighbour search (s) | "
+         "operator (s) | source shares (s) | spectral bound (s) | set-up and bound (s) | "
+         "peak memory (B/particle) |"),
+        "|" + " --- |" * 10,
     ]
     for r in rows:
         n = r["particles"]
-        lines.append(
-            f"| {n:,} | {r['neighbour_entries'] / n:.1f} | {r['setup_arrangement_s']:.2f} | "
-            f"{r['setup_neighbours_s']:.2f} | {r['setup_operator_s']:.2f} | {r['setup_s']:.2f} | "
-            f"{r['spectral_bound_s']:.2f} | {r['setup_s'] + r['spectral_bound_s']:.2f} | "
-            f"{r['peak_bytes_per_particle']:.0f} |")
+        for path in PATHS:
+            u = r["setup"][path]
+            lines.append(
+                f"| {n:,} | {path} | {u['neighbour_entries'] / n:.1f} | {u['setup_arrangement_s']:.2f} | "
+                f"{u['setup_neighbours_s']:.2f} | {u['setup_operator_s']:.2f} | {u['setup_source_s']:.2f} | "
+                f"{u['spectral_bound_s']:.2f} | {u['setup_s'] + u['spectral_bound_s']:.2f} | "
+                f"{u['peak_bytes_per_particle']:.0f} |")
+    for x in refused:
+        lines.append(f"| {x['target']:,} | refused | | | | | | | | needs {max(x['needed_bytes'].values()) / 1e9:.1f} GB, "
+                     f"{x['available_bytes'] / 1e9:.1f} GB free |")
     lines += [
         "",
         "## Speed of one explicit step",
         "",
         (f"Memory bandwidth (NumPy triad a = b + s c, 2 threads, 40 B moved per element, the "
-        f"best of one per round): **{bandwidth / 1e9:.1f} GB/s** (the rounds read "
-        f"{min(bandwidths[2]) / 1e9:.1f} to {bandwidth / 1e9:.1f} GB/s).  The bound on "
-        "particle-steps/s is that bandwidth divided by the bytes one step must move per "
-        "particle: the operator once, the source, both fields read and written.  Engine = "
-        "the fused numba step (one pass over the operator serves both fields), with the "
-        "pair weights stored as float64 or as float32; scipy.sparse = two float64 CSR "
-        "products and the update, as a user would write it.  Speeds are in millions of "
-        f"particle-steps per second, each the best of {rounds} rounds that visit every size "
-        "and variant in turn.  A ratio above 100 % means the operator stayed in cache."),
+         f"best of one per round): **{bandwidth / 1e9:.1f} GB/s** (the rounds read "
+         f"{min(bandwidths[2]) / 1e9:.1f} to {bandwidth / 1e9:.1f} GB/s).  The bound on "
+         "particle-steps/s is that bandwidth divided by the bytes one step must move per "
+         "particle: on CSR the operator once, the source, both fields read and written; on "
+         "the stencil the source and the fields alone.  Engine = the fused numba step (one "
+         "pass serves both fields): CSR with the pair weights stored as float64 or as "
+         "float32, or the stencil; scipy.sparse = two float64 CSR products and the update, "
+         "as a user would write it.  Speeds are in millions of particle-steps per second, "
+         f"each the best of {rounds} rounds that visit every size and variant in turn.  A "
+         "ratio above 100 % means the data stayed in cache."),
         "",
-        ("| particles | weights | bytes per particle-step | bound (M/s) | engine, 1 thread (M/s) | "
-        "engine, 2 threads (M/s) | scipy.sparse (M/s) | engine / scipy | engine / bound | "
-        "ns per particle-step | 1 vs 2 threads |"),
-        "|" + " --- |" * 11,
+        ("| particles | variant | bytes per particle-step | bound (M/s) | engine, 1 thread (M/s) | "
+         "engine, 2 threads (M/s) | scipy.sparse (M/s) | engine / scipy | engine / CSR float64 (2 threads) | "
+         "engine / bound | ns per particle-step | 1 vs 2 threads |"),
+        "|" + " --- |" * 12,
     ]
     for r in rows:
         n = r["particles"]
         scipy_rate = mps(r, "scipy")
-        for precision in PRECISIONS:
-            per_particle = r[f"step_bytes_{precision}"] / n
+        csr_rate = mps(r, "csr_float64_2")
+        for variant, _, _ in VARIANTS:
+            per_particle = bytes_per_step(r, variant) / n
             bound = bandwidth / per_particle / 1e6
-            two = mps(r, f"{precision}_2")
+            two = mps(r, f"{variant}_2")
             lines.append(
-                f"| {n:,} | {precision} | {per_particle:.0f} | {bound:.1f} | {mps(r, f'{precision}_1'):.1f} | "
-                f"{two:.1f} | {scipy_rate:.1f} | {two / scipy_rate:.2f} | {two / bound:.0%} | "
-                f"{1e3 / two:.2f} | {'identical' if r[f'identical_{precision}'] else 'DIFFER'} |")
+                f"| {n:,} | {variant} | {per_particle:.0f} | {bound:.1f} | {mps(r, f'{variant}_1'):.1f} | "
+                f"{two:.1f} | {scipy_rate:.1f} | {two / scipy_rate:.2f} | {two / csr_rate:.2f} | {two / bound:.0%} | "
+                f"{1e3 / two:.2f} | {'identical' if r[f'identical_{variant}'] else 'DIFFER'} |")
     lines.append("")
-    for precision in PRECISIONS:
-        g = growth(rows, precision)
+    for variant, _, _ in VARIANTS:
+        g = growth(rows, variant)
         verdict = "within" if g <= LINEAR_TOLERANCE else "outside"
         lines.append(
-            f"- {precision} weights: the cost per particle-step (2 threads) varies by a factor "
+            f"- {variant}: the cost per particle-step (2 threads) varies by a factor "
             f"{g:.2f} from {rows[0]['particles']:,} to {rows[-1]['particles']:,} particles "
             f"(1.00 = exactly linear; {verdict} {LINEAR_TOLERANCE:.2f}).")
+    lines.append("- The stencil against CSR (float64) after 4 steps from the same fields, largest relative "
+                 "difference: " + ", ".join(f"{r['stencil_vs_csr']:.1e} at {r['particles']:,}" for r in rows) + ".")
     lines += [
         "",
         "## What limits the step",
         "",
         (f"The same triad on one thread reads **{one_core / 1e9:.1f} GB/s** (best of {rounds}; "
-        f"the rounds read {min(bandwidths[1]) / 1e9:.1f} to {one_core / 1e9:.1f} GB/s).  "
-        "Below, the bytes a step must move, per second of the engine's step.  Where one "
-        "thread of the step reads far less than one thread of the triad, that core's work "
-        "per byte (a gathered load of both fields and a multiply-add for each neighbour "
-        "entry), not the memory, sets the speed, and two cores cannot draw the bandwidth "
-        "two triad threads do."),
+         f"the rounds read {min(bandwidths[1]) / 1e9:.1f} to {one_core / 1e9:.1f} GB/s).  "
+         "Below, the bytes a step must move, per second of the engine's step.  A step that "
+         f"draws {MEMORY_BOUND_SHARE:.0%} of the triad or more is limited by memory; one that "
+         "reads far less than one thread of the triad is limited by that core's work per "
+         "particle (on CSR a gathered load of both fields and a multiply-add per neighbour "
+         "entry; on the stencil a load and a multiply-add per offset and field, from cache), "
+         "and two cores cannot draw the bandwidth two triad threads do."),
         "",
-        ("| particles | weights | engine, 1 thread (GB/s) | of the 1-thread triad | "
-        "engine, 2 threads (GB/s) | of the 2-thread triad |"),
-        "|" + " --- |" * 6,
+        ("| particles | variant | engine, 1 thread (GB/s) | of the 1-thread triad | "
+         "engine, 2 threads (GB/s) | of the 2-thread triad | limited by |"),
+        "|" + " --- |" * 7,
     ]
     for r in rows:
-        for precision in PRECISIONS:
-            read = [r[f"step_bytes_{precision}"] / r["variants"][f"{precision}_{t}"]["seconds_per_step"]
-                    for t in (1, 2)]
+        for variant, _, _ in VARIANTS:
+            read = [bytes_per_step(r, variant) / r["variants"][f"{variant}_{t}"]["seconds_per_step"] for t in (1, 2)]
             lines.append(
-                f"| {r['particles']:,} | {precision} | {read[0] / 1e9:.1f} | {read[0] / one_core:.0%} | "
-                f"{read[1] / 1e9:.1f} | {read[1] / bandwidth:.0%} |")
+                f"| {r['particles']:,} | {variant} | {read[0] / 1e9:.1f} | {read[0] / one_core:.0%} | "
+                f"{read[1] / 1e9:.1f} | {read[1] / bandwidth:.0%} | {limit(read[0], read[1], one_core, bandwidth)} |")
     return "\n".join(lines) + "\n"
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python benchmarks/bench.py", description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", nargs="+", type=float, default=[1e4, 1e5, 1e6])
+    ap.add_argument("--sizes", nargs="+", type=float, default=[1e4, 1e5, 1e6, 1e7])
     ap.add_argument("--rounds", type=int, default=10, help="timing rounds; each case's best counts")
     ap.add_argument("-o", "--output", help="also write the table (Markdown) and the raw numbers (JSON) here")
     args = ap.parse_args(argv)
-    rows = measure_setup(args.sizes)
+    rows, refused = measure_setup(args.sizes)
     bandwidths = measure_steps(rows, args.rounds)
-    text = table(rows, bandwidths)
+    text = table(rows, bandwidths, refused)
     print(text)
     if args.output:
         out = Path(args.output)
@@ -344,7 +426,7 @@ def main(argv=None) -> int:
                                                          "bandwidth_per_round_bytes_per_s": bandwidths[2],
                                                          "bandwidth_one_thread_bytes_per_s": max(bandwidths[1]),
                                                          "bandwidth_one_thread_per_round_bytes_per_s": bandwidths[1],
-                                                         "rows": rows}, indent=2))
+                                                         "rows": rows, "refused": refused}, indent=2))
     return 0
 
 

@@ -11,11 +11,20 @@ from soilsph import exact, simulate
 from soilsph.engine.integrators import INTEGRATORS
 from soilsph.engine.kernels import KERNELS
 from soilsph.engine.operator import WEIGHT_PRECISIONS
+from soilsph.run import Engine
 
 from conftest import FIVE_DAYS, cylinder, rod
 
 ARRANGEMENTS = ["rectangular", "staggered", "annular"]
 PRECISIONS = sorted(WEIGHT_PRECISIONS)
+#: How the engine applies the operator on each arrangement: the lattices take the stencil
+#: by themselves, and are also run through CSR; the rings have CSR alone.
+PATHS = [(a, path) for a in ARRANGEMENTS for path in (("stencil", "csr") if a != "annular" else ("csr",))]
+
+
+def run(sc, path=None):
+    """``simulate`` with the operator applied as ``path`` says (None: as the engine chooses)."""
+    return simulate(sc, engine=Engine.build(sc, path=path))
 
 
 def rod_errors(ds):
@@ -57,12 +66,12 @@ def unbounded_errors(ds, sc):
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
-@pytest.mark.parametrize("arrangement", ARRANGEMENTS)
-def test_cylinder_five_days_every_arrangement(arrangement, precision):
+@pytest.mark.parametrize("arrangement, path", PATHS)
+def test_cylinder_five_days_every_arrangement(arrangement, path, precision):
     sc = cylinder(domain={"radius": 3.0},
                   particles={"arrangement": arrangement, "spacing": 0.05, "weight_precision": precision},
                   time={"end": FIVE_DAYS, "outputs": [FIVE_DAYS], "integrator": "euler", "step": None})
-    ds = simulate(sc)
+    ds = run(sc, path)
     e_theta, e_w = unbounded_errors(ds, sc)
     assert e_theta <= 1e-2 and e_w <= 2e-2, (e_theta, e_w)
     # The stored errors use the held disk's solution; before heat reaches the edge they agree.
@@ -84,16 +93,32 @@ def test_every_kernel_and_operator_converges_on_the_rod(kernel, operator):
     assert errors[1] < errors[0], errors
 
 
+@pytest.mark.parametrize("arrangement, path", [("annular", "csr"), ("rectangular", "stencil")])
 @pytest.mark.parametrize("integrator", sorted(INTEGRATORS))
-def test_every_integrator_matches_the_exact_cylinder(integrator):
+def test_every_integrator_matches_the_exact_cylinder(integrator, arrangement, path):
     step = {"euler": None, "trbdf2": 1800.0, "rkl2": 3600.0}.get(integrator)
-    sc = cylinder(domain={"radius": 2.5}, particles={"spacing": 0.1},
+    sc = cylinder(domain={"radius": 2.5}, particles={"spacing": 0.1, "arrangement": arrangement},
                   time={"end": 2 * 86400.0, "outputs": [86400.0, 2 * 86400.0], "integrator": integrator, "step": step})
-    ds = simulate(sc)
+    ds = run(sc, path)
     # R/5 is coarse: these bounds are its spatial error (measured 1.4e-2 and 3.8e-2 with
     # explicit Euler), so any integrator's own error must stay well below it.
     assert np.all(ds.temperature_error_l2.values < 2e-2)
     assert np.all(ds.moisture_error_l2.values < 5e-2)
+
+
+@pytest.mark.parametrize("kernel", sorted(KERNELS))
+@pytest.mark.parametrize("operator", ["brookshaw", "corrected"])
+@pytest.mark.parametrize("arrangement", ["rectangular", "staggered"])
+def test_every_kernel_and_operator_on_the_stencil_matches_the_exact_cylinder(kernel, operator, arrangement):
+    ratio = 1.0 if kernel == "gaussian" else 1.5
+    sc = cylinder(domain={"radius": 2.5},
+                  particles={"spacing": 0.1, "arrangement": arrangement, "kernel": kernel, "smoothing_ratio": ratio,
+                             "operator": operator},
+                  time={"end": 2 * 86400.0, "outputs": [86400.0, 2 * 86400.0], "integrator": "krylov", "step": None})
+    ds = run(sc, "stencil")
+    # R/5, as the integrators' test above: its spatial error sets the bounds.
+    assert np.all(ds.temperature_error_l2.values < 2e-2), ds.temperature_error_l2.values
+    assert np.all(ds.moisture_error_l2.values < 5e-2), ds.moisture_error_l2.values
 
 
 # Each scheme's time error at its step, against the time-exact scheme on the same

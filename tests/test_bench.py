@@ -25,13 +25,22 @@ def test_bench_writes_a_table_and_raw_numbers(tmp_path, capsys, monkeypatch):
     assert len(raw["bandwidth_one_thread_per_round_bytes_per_s"]) == 2
     rows = raw["rows"]
     assert [r["particles"] for r in rows] == sorted(r["particles"] for r in rows)
+    variants = ("csr_float64", "csr_float32", "stencil")
     for r in rows:
-        assert r["identical_float64"] and r["identical_float32"]
-        assert r["step_bytes_float32"] < r["step_bytes_float64"]
-        for name in ("float64_1", "float64_2", "float32_1", "float32_2", "scipy"):
+        assert all(r[f"identical_{v}"] for v in variants)
+        # The stencil moves the fields alone: less than CSR with either weights.
+        assert r["step_bytes_stencil"] < r["step_bytes_csr_float32"] < r["step_bytes_csr_float64"]
+        assert r["stencil_vs_csr"] <= 1e-12
+        for name in [f"{v}_{t}" for v in variants for t in (1, 2)] + ["scipy"]:
             assert r["variants"][name]["seconds_per_step"] > 0
-        assert f"| {r['particles']:,} | float32 |" in text
-    assert text.count("identical") == 2 * len(rows)
+        for path in ("csr", "stencil"):
+            assert r["setup"][path]["particles"] == r["particles"]
+            assert f"| {r['particles']:,} | {path} |" in text
+        assert r["setup"]["stencil"]["setup_neighbours_s"] == 0
+        assert f"| {r['particles']:,} | stencil |" in text
+    assert text.count("identical") == len(variants) * len(rows)
     limits = text.split("## What limits the step")[1]
-    assert sum(line.startswith(f"| {r['particles']:,} |") for r in rows for line in limits.splitlines()) == 2 * len(rows)
+    assert sum(line.startswith(f"| {r['particles']:,} |") for r in rows
+               for line in limits.splitlines()) == len(variants) * len(rows)
     assert "cost per particle-step (2 threads) varies by a factor" in text
+    assert not raw["refused"]

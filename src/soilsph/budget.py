@@ -9,7 +9,9 @@ and the refusal of a run that does not fit this machine.
   within 5 % of the engine's (from its Lanczos bound on the assembled operator), which a
   row's Gershgorin bound would miss by far more.  The corrected operator's radius is
   taken as the Brookshaw one, which it closely follows (docs/estimates.md).
-- Memory: bytes per particle linear in the neighbour count, plus the stored outputs.
+- Memory: bytes per particle linear in the neighbour count, plus the stored outputs; on a
+  lattice, whose operator the engine applies as a stencil with no stored pairs, the
+  arrangement's own bytes per particle and the run's, plus the stored outputs.
 - Steps: from the explicit limit 2 / (largest diffusivity x radius), as the integrators
   choose them; time at a nominal rate per integrator.
 
@@ -99,9 +101,10 @@ def support(scenario) -> float:
     return reach(p.kernel, p.smoothing_ratio, 1.0)
 
 
-def patch(scenario) -> tuple[float, float]:
-    """(spectral radius of the operator times spacing^2, neighbours per particle) on a
-    patch of the scenario's arrangement at unit spacing."""
+def patch(scenario) -> tuple[float, float, bool]:
+    """(spectral radius of the operator times spacing^2, neighbours per particle, whether
+    the arrangement is a lattice, on which the engine stores no pairs) on a patch of the
+    scenario's arrangement at unit spacing."""
     p, depth = scenario.particles, support(scenario)
     dim = scenario.dimension
     parts = scenario.patch(1.0, PATCH_RADIUS[dim], depth)
@@ -113,7 +116,7 @@ def patch(scenario) -> tuple[float, float]:
     root = np.sqrt(parts.volume[:n])
     symmetric = laplacian * root[:, None] / root[None, :]  # M^(1/2) L M^(-1/2)
     rho = -np.linalg.eigvalsh(0.5 * (symmetric + symmetric.T))[0]
-    return float(rho), float(np.count_nonzero(coupling, axis=1).mean())
+    return float(rho), float(np.count_nonzero(coupling, axis=1).mean()), parts.lattice is not None
 
 
 def _stops(outputs, changes) -> np.ndarray:
@@ -136,7 +139,7 @@ def estimate(scenario) -> Estimate:
     allocated)."""
     t, has_moisture = scenario.time, scenario.has_moisture
     inner, held, spacing = scenario.particle_counts(support(scenario))
-    rho_unit, neighbours = patch(scenario)
+    rho_unit, neighbours, lattice = patch(scenario)
     rho_l = rho_unit / spacing / spacing  # not / spacing**2, which can round to 0
     m = scenario.material
     diffusivity = max(m.thermal_diffusivity, getattr(m, "moisture_diffusivity", 0.0))
@@ -166,7 +169,9 @@ def estimate(scenario) -> Estimate:
             applications = steps * (4 if name == "trbdf2" and has_moisture else 1)
     total, stored = inner + held, inner * len(t.outputs) * fields
     weight = 4.0 if scenario.particles.weight_precision == "float32" else 8.0
-    running = total * RESIDENT_BYTES + inner * neighbours * (INDEX_BYTES + weight) + stored * OUTPUT_BYTES
+    # A stencil stores no pair (TR-BDF2 still assembles its matrix from it).
+    pairs = 0.0 if lattice and name != "trbdf2" else inner * neighbours * (INDEX_BYTES + weight)
+    running = total * RESIDENT_BYTES + pairs + stored * OUTPUT_BYTES
     seconds = total / SETUP_RATE + inner * (steps if name == "trbdf2" else applications) / RATE[name]
     if name == "krylov":
         running += stored * KRYLOV_OUTPUT_BYTES + KRYLOV_BASIS_BYTES * steps * steps
@@ -175,7 +180,8 @@ def estimate(scenario) -> Estimate:
         factors = 2 if has_moisture and m.moisture_diffusivity != m.thermal_diffusivity else 1
         fill = LU_FILL[0] * neighbours * (inner ** LU_FILL[1] if inner < 1e200 else math.inf)
         running += factors * 12.0 * fill
-    memory = max(total * (SETUP_BYTES[0] + SETUP_BYTES[1] * neighbours), running)
+    setup = PARTICLE_BYTES if lattice else SETUP_BYTES[0] + SETUP_BYTES[1] * neighbours
+    memory = max(total * setup, running)
     return Estimate(name, inner, held, neighbours, limit, step, steps, applications, memory, seconds)
 
 

@@ -12,15 +12,14 @@ import numpy as np
 import xarray as xr
 
 from . import results, threads
-from .engine import loops
 from .engine.geometry import Particles
 from .engine.integrators import INTEGRATORS, Integrator, State
-from .engine.operator import Operator, assemble
+from .engine.operator import LinearOperator, build
 from .engine.system import LinearSystem, StabilityError
 from .scenes import Scene
 
 
-def build_system(scenario: Scene, particles: Particles, op: Operator) -> LinearSystem:
+def build_system(scenario: Scene, particles: Particles, op: LinearOperator) -> LinearSystem:
     """The scenario's equations (9)-(10) on ``op``: its diffusivities and each particle's
     share of the source (and how it changes in time, where it does)."""
     m = scenario.material
@@ -38,20 +37,22 @@ class Engine:
 
     scenario: Scene
     particles: Particles
-    operator: Operator
+    operator: LinearOperator  # a stencil on a complete lattice, CSR elsewhere (operator.build)
     system: LinearSystem
     setup_wall_time: float
     threads: int  # what the parallel loops run on (see soilsph.threads)
 
     @classmethod
-    def build(cls, scenario: Scene, threads_requested: int | None = None) -> "Engine":
-        """``threads_requested``: None follows the environment (``threads.requested``)."""
+    def build(cls, scenario: Scene, threads_requested: int | None = None, path: str | None = None) -> "Engine":
+        """``threads_requested``: None follows the environment (``threads.requested``).
+        ``path``: None lets the particles choose how the operator is applied (a stencil on
+        a lattice, CSR elsewhere); "csr" or "stencil" force one, to compare them."""
         count = threads.requested(threads_requested)
         start = _time.perf_counter()
         particles = scenario.build_particles()
         p = scenario.particles
-        op = assemble(particles, p.kernel, p.smoothing_ratio, corrected=p.operator == "corrected",
-                      precision=p.weight_precision)
+        op = build(particles, p.kernel, p.smoothing_ratio, corrected=p.operator == "corrected",
+                   precision=p.weight_precision, path=path)
         system = build_system(scenario, particles, op)
         count = threads.for_entries(op.nnz, count)
         with threads.using(count):
@@ -67,14 +68,12 @@ def _warm_up(engine: Engine) -> None:
     """Compile (or load from cache) the numba loops on a tiny problem, outside the timing."""
     op = engine.operator
     one = np.zeros(op.size)
-    loops.apply_laplacian(op.indptr, op.indices, op.weights, op.diagonal, one, one.copy())
-    loops.lanczos_step(op.indptr, op.indices, op.weights, op.diagonal, np.ones(op.size), one, one.copy(), 0.0,
-                       one.copy())
+    op.apply(one, one.copy())
+    op.lanczos_step(one, one.copy(), 0.0, one.copy())
     if engine.system.has_moisture:
-        loops.euler_coupled(op.indptr, op.indices, op.weights, op.diagonal, 0.0, 0.0, 0.0,
-                            one, 0.0, 0, one.copy(), one.copy(), one.copy(), one.copy())
+        op.euler(0.0, 0.0, 0.0, one, 0.0, 0, one.copy(), one.copy(), one.copy(), one.copy())
     else:
-        loops.euler_heat(op.indptr, op.indices, op.weights, op.diagonal, 0.0, one, 0.0, 0, one.copy(), one.copy())
+        op.euler(0.0, 0.0, 0.0, one, 0.0, 0, one.copy(), None, one.copy(), None)
 
 
 class _Guard:

@@ -3,7 +3,8 @@
 Geometry knows nothing of kernels or time.  Every arrangement returns the domain's
 particles first and then a held far-field layer (``n_inner`` splits them): the layer
 is at least ``far_depth`` deep outside the domain and stands for soil that keeps its
-initial state.
+initial state.  The lattice arrangements also say where their particles sit on the
+lattice (``Lattice``), which lets the engine apply the operator as a stencil.
 """
 
 from __future__ import annotations
@@ -14,6 +15,29 @@ import numpy as np
 
 #: Relative slack when deciding whether a centre lies on a boundary (round-off in i * spacing).
 _EDGE_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Lattice:
+    """The domain particles as rows of a square lattice, in their storage order.
+
+    Row k holds the ``row_length[k]`` particles that follow those of rows 0 .. k-1, at
+    lattice columns ``row_x0[k]`` onwards of lattice row ``row_y[k]``; rows increase in y,
+    columns in x.  A particle at column i of row j sits at x = (i + shift_j) spacing plus
+    a constant, y = j spacing plus a constant, with shift_j = 1/2 on odd j when
+    ``staggered`` and 0 otherwise.  Every lattice point within ``padding`` of a domain
+    particle is a particle too: held at zero beyond the domain when ``mirror`` is None;
+    otherwise the rows fill a rectangle and each such point is the image of a domain
+    particle across the edges it lies beyond, carrying its value times the product of
+    those edges' signs ``mirror`` = (left, right, bottom, top).
+    """
+
+    row_y: np.ndarray  # int64 (rows,)
+    row_x0: np.ndarray  # int64 (rows,)
+    row_length: np.ndarray  # int64 (rows,)
+    staggered: bool
+    padding: float  # m
+    mirror: tuple[float, float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -28,6 +52,7 @@ class Particles:
     # None: all held.
     carrier: np.ndarray | None = None  # int64 (n - n_inner,)
     sign: np.ndarray | None = None  # float64 (n - n_inner,)
+    lattice: Lattice | None = None  # set by the lattice arrangements (see Lattice)
 
     @property
     def dim(self) -> int:
@@ -71,10 +96,17 @@ def _quadrant_disk_area(x: np.ndarray, y: np.ndarray, radius: float) -> np.ndarr
 
 
 def _square_disk_fraction(centre: np.ndarray, side: float, radius: float) -> np.ndarray:
-    x0, x1 = centre[:, 0] - side / 2, centre[:, 0] + side / 2
-    y0, y1 = centre[:, 1] - side / 2, centre[:, 1] + side / 2
+    # Only cells whose columns meet the disk's are summed: for any other, both x edges
+    # clip to the same radius and the four areas cancel to exactly 0, so leaving it 0 is
+    # the same number, without the transcendental functions over the whole domain.
+    out = np.zeros(len(centre))
+    strip = np.abs(centre[:, 0]) - side / 2 < radius
+    cx, cy = centre[strip, 0], centre[strip, 1]
+    x0, x1 = cx - side / 2, cx + side / 2
+    y0, y1 = cy - side / 2, cy + side / 2
     q = lambda x, y: _quadrant_disk_area(x, y, radius)  # noqa: E731
-    return (q(x1, y1) - q(x0, y1) - q(x1, y0) + q(x0, y0)) / side**2
+    out[strip] = (q(x1, y1) - q(x0, y1) - q(x1, y0) + q(x0, y0)) / side**2
+    return out
 
 
 def _centre_rule(distance: np.ndarray, limit: float) -> np.ndarray:
@@ -99,8 +131,10 @@ def line(spacing: float, half_length: float, far_depth: float, half_width: float
     return Particles(x[:, None], np.full(x.size, spacing), frac, n_inner, spacing)
 
 
-def _lattice(points: np.ndarray, spacing: float, radius: float, far_depth: float,
-             source_radius: float, rule: str) -> Particles:
+def _lattice(points: np.ndarray, iy: np.ndarray, spacing: float, radius: float, far_depth: float,
+             source_radius: float, rule: str, staggered: bool) -> Particles:
+    """The disk's particles from the square of lattice points ``points`` (rows ``iy``, a
+    (side, side) grid raveled by rows)."""
     dist = np.hypot(points[:, 0], points[:, 1])
     inner = dist <= radius * (1 + _EDGE_TOL)
     keep = dist <= radius + far_depth + spacing
@@ -110,7 +144,19 @@ def _lattice(points: np.ndarray, spacing: float, radius: float, far_depth: float
         frac = _centre_rule(dist[inner], source_radius)
     else:
         frac = _square_disk_fraction(pos[:n_inner], spacing, source_radius)
-    return Particles(pos, np.full(len(pos), spacing**2), frac, n_inner, spacing)
+    # The disk cuts every lattice row in one run of columns, so each row's domain
+    # particles are consecutive in storage (the grid is raveled by rows).
+    grid = inner.reshape(iy.shape)
+    length = grid.sum(axis=1)
+    filled = length > 0
+    half = (iy.shape[1] - 1) // 2
+    # Every lattice point within far_depth + spacing of the disk is kept, less the slack
+    # the domain's own test allows.
+    padding = far_depth + spacing - 2 * _EDGE_TOL * radius
+    lattice = Lattice(row_y=iy[filled, 0].astype(np.int64),
+                      row_x0=(np.argmax(grid[filled], axis=1) - half).astype(np.int64),
+                      row_length=length[filled].astype(np.int64), staggered=staggered, padding=padding)
+    return Particles(pos, np.full(len(pos), spacing**2), frac, n_inner, spacing, lattice=lattice)
 
 
 def _lattice_rows(spacing: float, extent: float) -> tuple[np.ndarray, np.ndarray]:
@@ -124,7 +170,7 @@ def rectangular(spacing, radius, far_depth, source_radius, rule) -> Particles:
     """Square lattice with a particle at the source centre; cells are spacing x spacing squares."""
     ix, iy = _lattice_rows(spacing, radius + far_depth + spacing)
     pts = np.column_stack([ix.ravel() * spacing, iy.ravel() * spacing])
-    return _lattice(pts, spacing, radius, far_depth, source_radius, rule)
+    return _lattice(pts, iy, spacing, radius, far_depth, source_radius, rule, staggered=False)
 
 
 def staggered(spacing, radius, far_depth, source_radius, rule) -> Particles:
@@ -132,7 +178,7 @@ def staggered(spacing, radius, far_depth, source_radius, rule) -> Particles:
     ix, iy = _lattice_rows(spacing, radius + far_depth + spacing)
     ix = ix + 0.5 * (iy % 2)
     pts = np.column_stack([ix.ravel() * spacing, iy.ravel() * spacing])
-    return _lattice(pts, spacing, radius, far_depth, source_radius, rule)
+    return _lattice(pts, iy, spacing, radius, far_depth, source_radius, rule, staggered=True)
 
 
 def annular(spacing, radius, far_depth, source_radius, rule) -> Particles:
@@ -218,5 +264,9 @@ def mirrored_rectangle(spacing: float, half_width: float, depth: float, reach: f
         _centre_rule(np.hypot(pos[:, 0] - sx, pos[:, 1] - sy), sr) if rule == "centre"
         else _square_disk_fraction(pos - np.array([sx, sy]), spacing, sr)
         for sx, sy, sr in sources]).reshape(len(sources), n)
+    lattice = Lattice(row_y=np.arange(ny, dtype=np.int64), row_x0=np.zeros(ny, dtype=np.int64),
+                      row_length=np.full(ny, nx, dtype=np.int64), staggered=False,
+                      padding=reach * (1 - _EDGE_TOL),  # an image exists strictly within reach
+                      mirror=(edge_signs["left"], edge_signs["right"], edge_signs["bottom"], edge_signs["top"]))
     return Particles(all_pos, volume, frac, n, spacing, np.concatenate(carrier).astype(np.int64),
-                     np.concatenate(sign))
+                     np.concatenate(sign), lattice=lattice)

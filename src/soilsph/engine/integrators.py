@@ -17,7 +17,6 @@ from scipy.sparse.linalg import splu
 
 from ..coupling import moisture_from_temperature
 from ..labels import shown
-from . import loops
 from .system import LinearSystem, StabilityError, StepRefused, lanczos
 
 
@@ -84,14 +83,12 @@ class Integrator:
 def euler_steps(system: LinearSystem, dt: float, n_steps: int, theta, w, work, work_w) -> None:
     """n_steps explicit Euler steps in place, through the fused loops (w, work_w: None
     for a heat-only system)."""
-    op, sy = system.operator, system
+    sy = system
     if sy.has_moisture:
-        loops.euler_coupled(op.indptr, op.indices, op.weights, op.diagonal, sy.thermal_diffusivity,
-                            sy.moisture_diffusivity, sy.thermal_moisture_diffusivity, sy.source,
-                            dt, n_steps, theta, w, work, work_w)
+        sy.operator.euler(sy.thermal_diffusivity, sy.moisture_diffusivity, sy.thermal_moisture_diffusivity,
+                          sy.source, dt, n_steps, theta, w, work, work_w)
     else:
-        loops.euler_heat(op.indptr, op.indices, op.weights, op.diagonal, sy.thermal_diffusivity,
-                         sy.source, dt, n_steps, theta, work)
+        sy.operator.euler(sy.thermal_diffusivity, 0.0, 0.0, sy.source, dt, n_steps, theta, None, work, None)
 
 
 class ExplicitEuler(Integrator):
@@ -248,9 +245,9 @@ class RKL2(Integrator):
 
     def _rhs(self, theta, w, out_t, out_w):
         op, sy = self.system.operator, self.system
-        loops.apply_laplacian(op.indptr, op.indices, op.weights, op.diagonal, theta, out_t)
+        op.apply(theta, out_t)
         if w is not None:
-            loops.apply_laplacian(op.indptr, op.indices, op.weights, op.diagonal, w, out_w)
+            op.apply(w, out_w)
             out_w *= sy.moisture_diffusivity
             out_w += sy.thermal_moisture_diffusivity * out_t
         out_t *= sy.thermal_diffusivity

@@ -1,8 +1,9 @@
 """The hot loops: small numba kernels over plain arrays, nothing else.
 
-Each parallel loop runs over rows and sums a row in storage order, so the result is
-identical to the last bit whatever the number of threads.  Work arrays are passed in:
-nothing is allocated per step.
+Each parallel loop runs over rows (a particle's in CSR, a lattice row's on a stencil) and
+sums a row in an order fixed by the operator alone, so the result is identical to the
+last bit whatever the number of threads.  Work arrays are passed in: nothing is
+allocated per step.
 """
 
 from __future__ import annotations
@@ -205,6 +206,330 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
     for i in nb.prange(u.size):
         u[i] -= alpha * v[i]
     return alpha, np.sqrt(dot(u, u))
+
+
+# -- the stencil on one lattice row ----------------------------------------------------
+#
+# The stencil tuple (``stencil.Stencil.loop_args``):
+#   0 row_start, 1 row_length (uint64, rows): each lattice row's first particle and count;
+#   2 row_x0 (int64): its first lattice column; 3 row_kind (int64): which table it uses
+#     (the odd rows of a staggered lattice see their neighbours from the other side);
+#   4 source_row (int64, rows x dy): the domain row that offset dy of a row reads, -1 for
+#     none (held: zero); 5 source_sign: the sign it carries (an image row: its edge's);
+#   6 offset_dx, 7 offset_dy (int64, kinds x offsets): each offset's column shift and the
+#     column of 4/5 that holds its row; 8 weight (kinds x offsets): V_j c_ij;
+#   9 diagonal (kinds): -sum of the weights; 10 edge (2): the sign of the images beyond
+#     a row's first and last columns, 0 where beyond is held.
+#
+# A row's sum runs over the offsets in groups of eight (then four) sharing one pass over
+# the columns that all of them read inside their source rows: the row being summed is
+# loaded and stored once per group instead of once per offset, whose loads and stores
+# would otherwise limit it (eight were about a sixth faster than four when tried, on a
+# shared machine).  What lies outside that common run (the ends of shorter rows,
+# the images past a row's ends) follows offset by offset.
+
+
+@nb.njit(inline="always")
+def _axpy(out, o, field, p, c, m):
+    for t in range(m):
+        out[o + t] += c * field[p + t]
+
+
+@nb.njit(inline="always")
+def _axpy4(out, o, field, p0, p1, p2, p3, c0, c1, c2, c3, m):
+    for t in range(m):
+        out[o + t] += (c0 * field[p0 + t] + c1 * field[p1 + t]) + (c2 * field[p2 + t] + c3 * field[p3 + t])
+
+
+@nb.njit(inline="always")
+def _axpy8(out, o, field, p0, p1, p2, p3, p4, p5, p6, p7, c0, c1, c2, c3, c4, c5, c6, c7, m):
+    for t in range(m):
+        out[o + t] += (((c0 * field[p0 + t] + c1 * field[p1 + t]) + (c2 * field[p2 + t] + c3 * field[p3 + t]))
+                       + ((c4 * field[p4 + t] + c5 * field[p5 + t]) + (c6 * field[p6 + t] + c7 * field[p7 + t])))
+
+
+@nb.njit(inline="always")
+def _segment(op, r, kind, k, n):
+    """Offset k of row r (n particles): (coefficient, index of column 0's source, first and
+    end column whose source lies inside its row, that row's first particle, its length,
+    the column shift).  No source row: coefficient 0 over the whole row, reading the row
+    itself, so that it narrows no group's common run."""
+    g = op[7][kind, k]
+    r2 = op[4][r, g]
+    start = np.int64(op[0][r])
+    if r2 < 0:
+        return 0.0, start, np.int64(0), n, start, n, np.int64(0)
+    first = np.int64(op[0][r2])
+    length = np.int64(op[1][r2])
+    shift = op[2][r] + op[6][kind, k] - op[2][r2]
+    a = min(max(np.int64(0), -shift), n)
+    b = max(min(n, length - shift), a)
+    return op[5][r, g] * op[8][kind, k], first + shift, a, b, first, length, shift
+
+
+@nb.njit(inline="always")
+def _outside(op, r, kind, k, n, lo, hi, field, out):
+    """Offset k's terms outside the common run [lo, hi) of its group."""
+    c, base, a, b, first, length, shift = _segment(op, r, kind, k, n)
+    if c != 0.0:
+        start = np.int64(op[0][r])
+        end = min(b, lo)
+        if a < end:
+            _axpy(out, np.uint64(start + a), field, np.uint64(base + a), c, np.uint64(end - a))
+        begin = max(a, hi)
+        if begin < b:
+            _axpy(out, np.uint64(start + begin), field, np.uint64(base + begin), c, np.uint64(b - begin))
+        before, after = c * op[10][0], c * op[10][1]
+        if before != 0.0:  # column t + shift < 0 of the source row: its image of column -1 - (t + shift)
+            for t in range(a):
+                out[start + t] += before * field[first - 1 - (t + shift)]
+        if after != 0.0:  # past the last column: the image of column 2 length - 1 - (t + shift)
+            for t in range(b, n):
+                out[start + t] += after * field[first + 2 * length - 1 - (t + shift)]
+
+
+@nb.njit(inline="always")
+def _stencil_row(op, r, field, out):
+    """out = L field on lattice row r."""
+    kind = op[3][r]
+    start = op[0][r]
+    n = np.int64(op[1][r])
+    d = op[9][kind]
+    for t in range(op[1][r]):
+        out[start + t] = d * field[start + t]
+    count = op[8].shape[1]
+    k = 0
+    while k + 8 <= count:
+        c0, p0, a0, b0, _, _, _ = _segment(op, r, kind, k, n)
+        c1, p1, a1, b1, _, _, _ = _segment(op, r, kind, k + 1, n)
+        c2, p2, a2, b2, _, _, _ = _segment(op, r, kind, k + 2, n)
+        c3, p3, a3, b3, _, _, _ = _segment(op, r, kind, k + 3, n)
+        c4, p4, a4, b4, _, _, _ = _segment(op, r, kind, k + 4, n)
+        c5, p5, a5, b5, _, _, _ = _segment(op, r, kind, k + 5, n)
+        c6, p6, a6, b6, _, _, _ = _segment(op, r, kind, k + 6, n)
+        c7, p7, a7, b7, _, _, _ = _segment(op, r, kind, k + 7, n)
+        lo = max(max(max(a0, a1), max(a2, a3)), max(max(a4, a5), max(a6, a7)))
+        hi = min(min(min(b0, b1), min(b2, b3)), min(min(b4, b5), min(b6, b7)))
+        if lo < hi:
+            _axpy8(out, start + np.uint64(lo), field, np.uint64(p0 + lo), np.uint64(p1 + lo), np.uint64(p2 + lo),
+                   np.uint64(p3 + lo), np.uint64(p4 + lo), np.uint64(p5 + lo), np.uint64(p6 + lo), np.uint64(p7 + lo),
+                   c0, c1, c2, c3, c4, c5, c6, c7, np.uint64(hi - lo))
+        else:
+            lo, hi = n, n
+        for j in range(8):
+            _outside(op, r, kind, k + j, n, lo, hi, field, out)
+        k += 8
+    if k + 4 <= count:
+        c0, p0, a0, b0, _, _, _ = _segment(op, r, kind, k, n)
+        c1, p1, a1, b1, _, _, _ = _segment(op, r, kind, k + 1, n)
+        c2, p2, a2, b2, _, _, _ = _segment(op, r, kind, k + 2, n)
+        c3, p3, a3, b3, _, _, _ = _segment(op, r, kind, k + 3, n)
+        lo = max(max(a0, a1), max(a2, a3))
+        hi = min(min(b0, b1), min(b2, b3))
+        if lo < hi:
+            _axpy4(out, start + np.uint64(lo), field, np.uint64(p0 + lo), np.uint64(p1 + lo), np.uint64(p2 + lo),
+                   np.uint64(p3 + lo), c0, c1, c2, c3, np.uint64(hi - lo))
+        else:
+            lo, hi = n, n
+        for j in range(4):
+            _outside(op, r, kind, k + j, n, lo, hi, field, out)
+        k += 4
+    while k < count:
+        _outside(op, r, kind, k, n, n, n, field, out)
+        k += 1
+
+
+# -- the stencil's loops ------------------------------------------------------------------
+#
+# The same steps on a stencil (``stencil.Stencil``): each parallel loop runs over lattice
+# rows, and a row is summed in an order fixed by the stencil alone.  Heat alone passes
+# empty moisture arrays.
+
+
+@nb.njit(parallel=True, cache=True)
+def stencil_apply(op, field, out):
+    """out = L field."""
+    for r in nb.prange(op[0].size):
+        _stencil_row(op, r, field, out)
+
+
+@nb.njit(inline="always")
+def _stencil_euler_row(op, r, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
+    """One explicit Euler step of row r: L lands in the outputs, which the update then
+    overwrites in place."""
+    _stencil_row(op, r, theta, out_theta)
+    first = op[0][r]
+    if w.size == 0:
+        for t in range(op[1][r]):
+            i = first + t
+            out_theta[i] = theta[i] + dt * (lam * out_theta[i] + source[i])
+    else:
+        _stencil_row(op, r, w, out_w)
+        for t in range(op[1][r]):
+            i = first + t
+            lt, lw = out_theta[i], out_w[i]
+            out_theta[i] = theta[i] + dt * (lam * lt + source[i])
+            out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
+
+
+@nb.njit(parallel=True, cache=True)
+def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, work_w):
+    """n_steps explicit Euler steps of the paper's (9)-(10) in place, as ``euler_coupled``
+    (heat alone: w and work_w empty); the buffers swap roles each step."""
+    rows = op[0].size
+    for half in range(n_steps):
+        if half % 2 == 0:
+            for r in nb.prange(rows):
+                _stencil_euler_row(op, r, lam, d_w, d_t, source, dt, theta, w, work_theta, work_w)
+        else:
+            for r in nb.prange(rows):
+                _stencil_euler_row(op, r, lam, d_w, d_t, source, dt, work_theta, work_w, theta, w)
+    if n_steps % 2 == 1:
+        theta[:] = work_theta
+        w[:] = work_w
+
+
+@nb.njit(parallel=True, cache=True)
+def stencil_lanczos_step(op, v, v_prev, beta, u):
+    """``lanczos_step`` on a stencil, whose particles share one volume: S = L.
+
+    Each dot product is summed row by row as the row is written, then the rows in order,
+    which saves two passes over the fields (a quarter of the spectral bound's set-up
+    time) and still fixes every sum's order by the rows alone.
+    """
+    rows = op[0].size
+    partial = np.empty(rows)
+    for r in nb.prange(rows):
+        _stencil_row(op, r, v, u)
+        partial[r] = _row_update_dot(op, r, u, beta, v_prev, v)
+    alpha = _in_order(partial)
+    for r in nb.prange(rows):
+        partial[r] = _row_update_dot(op, r, u, alpha, v, u)
+    return alpha, np.sqrt(_in_order(partial))
+
+
+@nb.njit(inline="always")
+def _row_update_dot(op, r, u, c, x, y):
+    """u -= c x on lattice row r, then the row's sum of y u."""
+    first, n = op[0][r], op[1][r]
+    for t in range(n):
+        u[first + t] -= c * x[first + t]
+    return _row_dot(y, u, first, n)
+
+
+@nb.njit(inline="always")
+def _in_order(values):
+    total = 0.0
+    for k in range(values.size):
+        total += values[k]
+    return total
+
+
+@nb.njit(inline="always")
+def _row_dot(x, y, first, n):
+    """sum of x y over one row, with two interleaved accumulators (see ``_row_sum``)."""
+    even, odd = 0.0, 0.0
+    t = np.uint64(0)
+    while t + _ONE < n:
+        even += x[first + t] * y[first + t]
+        odd += x[first + t + _ONE] * y[first + t + _ONE]
+        t += _TWO
+    if t < n:
+        even += x[first + t] * y[first + t]
+    return even + odd
+
+
+# -- the stencil's set-up ----------------------------------------------------------------
+
+
+@nb.njit(inline="always")
+def _source(op, r, kind, k, t):
+    """(particle, coefficient) that offset k of column t of row r reads; particle -1: held."""
+    c, base, a, b, first, length, shift = _segment(op, r, kind, k, np.int64(op[1][r]))
+    if c == 0.0:
+        return np.int64(-1), 0.0
+    if t < a:
+        c *= op[10][0]
+        return (first - 1 - (t + shift), c) if c != 0.0 else (np.int64(-1), 0.0)
+    if t >= b:
+        c *= op[10][1]
+        return (first + 2 * length - 1 - (t + shift), c) if c != 0.0 else (np.int64(-1), 0.0)
+    return base + t, c
+
+
+@nb.njit(cache=True)
+def stencil_triplets(op):
+    """The stencil's off-diagonal terms as (row, column, value) triplets, one per particle
+    and offset that reads a particle (a column may repeat; an image of the row's own
+    particle gives its own row as column), for scipy to sum into a matrix."""
+    rows_total = op[0].size
+    count = op[8].shape[1]
+    size = 0
+    for r in range(rows_total):
+        size += np.int64(op[1][r]) * count
+    row = np.empty(size, dtype=np.int64)
+    col = np.empty(size, dtype=np.int64)
+    val = np.empty(size)
+    m = 0
+    for r in range(rows_total):
+        kind = op[3][r]
+        start = np.int64(op[0][r])
+        for t in range(np.int64(op[1][r])):
+            for k in range(count):
+                j, c = _source(op, r, kind, k, t)
+                if j >= 0:
+                    row[m], col[m], val[m] = start + t, j, c
+                    m += 1
+    return row[:m], col[:m], val[:m]
+
+
+@nb.njit(cache=True)
+def stencil_entries(op, direct):
+    """How many entries the operator's CSR form stores off its diagonal: per particle, the
+    distinct particles other than itself that its offsets read.
+
+    ``direct[r, g]`` says that offset row g of row r is the lattice row itself, not an
+    image; a particle whose every offset reads such rows inside their extent reads one
+    distinct neighbour per offset, and only the others are counted one by one.
+    """
+    rows_total = op[0].size
+    count = op[8].shape[1]
+    seen = np.empty(count, dtype=np.int64)
+    total = 0
+    for r in range(rows_total):
+        kind = op[3][r]
+        n = np.int64(op[1][r])
+        start = np.int64(op[0][r])
+        lo, hi, reading = np.int64(0), n, 0
+        all_direct = True
+        for k in range(count):
+            c, _, a, b, _, _, _ = _segment(op, r, kind, k, n)
+            if c != 0.0:
+                reading += 1
+                lo, hi = max(lo, a), min(hi, b)
+                all_direct = all_direct and direct[r, op[7][kind, k]]
+        if not all_direct:
+            lo, hi = n, n
+        hi = max(lo, hi)
+        total += (hi - lo) * reading
+        for t in range(n):
+            if lo <= t < hi:
+                continue
+            found = 0
+            for k in range(count):
+                j, _ = _source(op, r, kind, k, t)
+                if j < 0 or j == start + t:
+                    continue
+                new = True
+                for q in range(found):
+                    if seen[q] == j:
+                        new = False
+                        break
+                if new:
+                    seen[found] = j
+                    found += 1
+            total += found
+    return total
 
 
 @nb.njit(cache=True)

@@ -5,12 +5,17 @@
 Rows are the domain particles only.  Held far-field particles keep A = 0 (the
 initial state) so they enter through the diagonal alone.  The result is plain CSR
 arrays (off-diagonal part) and a diagonal, for the numba loops and for scipy.sparse.
+
+``build`` chooses how L is applied: as a stencil (``stencil.py``) where the particles
+form a complete lattice, as CSR everywhere else.  Both answer ``LinearOperator``, which
+is all the system and the integrators ask.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -23,8 +28,43 @@ from .kernels import KERNELS
 WEIGHT_PRECISIONS = {"float64": np.float64, "float32": np.float32}
 
 
+class LinearOperator:
+    """What the system and the integrators ask of L, whichever way it is applied."""
+
+    size: int
+    nnz: int  # entries off the diagonal in CSR form: the dataset's ``neighbour_entries``
+    volume: np.ndarray  # float64 (size,), the rows' particle volumes, m^dim
+
+    def apply(self, field: np.ndarray, out: np.ndarray) -> None:
+        """out = L field."""
+        raise NotImplementedError
+
+    def euler(self, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, work_w) -> None:
+        """n_steps fused explicit Euler steps of the paper's (9)-(10) in place (see
+        ``loops.euler_coupled``); w and work_w None for heat alone."""
+        raise NotImplementedError
+
+    def lanczos_step(self, v, v_prev, beta, u) -> tuple[float, float]:
+        """u = S v - beta v_prev - alpha v, S = M^(1/2) L M^(-1/2); returns (alpha, |u|)."""
+        raise NotImplementedError
+
+    def matrix(self) -> sp.csr_matrix:
+        """L as a scipy CSR matrix (diagonal included)."""
+        raise NotImplementedError
+
+    def gershgorin_bound(self) -> float:
+        """An upper bound on the spectral radius of L, 1/m^2 (Gershgorin, on rows)."""
+        raise NotImplementedError
+
+    def stored_as(self, precision: str) -> LinearOperator:
+        """This operator with its weights stored in ``precision`` (float64 or float32)."""
+        raise NotImplementedError
+
+
 @dataclass(frozen=True)
-class Operator:
+class Operator(LinearOperator):
+    """L in CSR: any particles."""
+
     # Unsigned, so numba's loops skip the negative-index wraparound check that a signed
     # index costs on every access of the innermost loop.
     indptr: np.ndarray  # uint64 (n + 1,)
@@ -41,14 +81,31 @@ class Operator:
     def nnz(self) -> int:
         return self.weights.size
 
+    @cached_property
+    def _sqrt_volume(self) -> np.ndarray:
+        return np.sqrt(self.volume)
+
+    def apply(self, field, out):
+        loops.apply_laplacian(self.indptr, self.indices, self.weights, self.diagonal, field, out)
+
+    def euler(self, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, work_w):
+        if w is None:
+            loops.euler_heat(self.indptr, self.indices, self.weights, self.diagonal, lam, source, dt, n_steps,
+                             theta, work_theta)
+        else:
+            loops.euler_coupled(self.indptr, self.indices, self.weights, self.diagonal, lam, d_w, d_t, source, dt,
+                                n_steps, theta, w, work_theta, work_w)
+
+    def lanczos_step(self, v, v_prev, beta, u):
+        return loops.lanczos_step(self.indptr, self.indices, self.weights, self.diagonal, self._sqrt_volume,
+                                  v, v_prev, beta, u)
+
     def matrix(self) -> sp.csr_matrix:
-        """L as a scipy CSR matrix (diagonal included)."""
         off = sp.csr_matrix((self.weights, self.indices.astype(np.int32), self.indptr.astype(np.int64)),
                             shape=(self.size, self.size))
         return (off + sp.diags(self.diagonal)).tocsr()
 
     def gershgorin_bound(self) -> float:
-        """An upper bound on the spectral radius of L, 1/m^2 (Gershgorin, on rows)."""
         return float(np.max(np.abs(self.diagonal) + loops.row_totals(self.indptr, self.weights)))
 
     def stored_as(self, precision: str) -> Operator:
@@ -66,6 +123,26 @@ class Operator:
         weights = self.weights.astype(dtype)
         rounding = loops.row_totals(self.indptr, self.weights) - loops.row_totals(self.indptr, weights)
         return dataclasses.replace(self, weights=weights, diagonal=self.diagonal + rounding)
+
+
+def build(particles: Particles, kernel: str, smoothing_ratio: float, corrected: bool = False,
+          precision: str = "float64", path: str | None = None) -> LinearOperator:
+    """L for ``particles``: a stencil where they form a complete lattice, else CSR.
+
+    ``path`` forces "csr" or "stencil" (which refuses particles that are no lattice),
+    for comparing the two; None lets the particles decide.
+    """
+    from . import stencil  # it builds on LinearOperator, defined above
+
+    if path not in (None, "csr", "stencil"):
+        raise ValueError(f"path must be None, 'csr' or 'stencil', not {path!r}")
+    if path != "csr":
+        lattice = stencil.build(particles, kernel, smoothing_ratio, corrected)
+        if lattice is not None:
+            return lattice.stored_as(precision)
+        if path == "stencil":
+            raise ValueError("these particles are not a complete lattice: the stencil does not apply")
+    return assemble(particles, kernel, smoothing_ratio, corrected=corrected, precision=precision)
 
 
 def neighbour_pairs(position: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

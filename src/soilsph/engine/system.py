@@ -14,24 +14,21 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import eigh_tridiagonal
 
-from . import loops
 from ..errors import StabilityError, StepRefused  # noqa: F401  (the integrators and the driver import them from here)
-from .operator import Operator
+from .operator import LinearOperator
 from ..schedule import Schedule
 
 
-def lanczos(op: Operator, start: np.ndarray):
+def lanczos(op: LinearOperator, start: np.ndarray):
     """Lanczos on S = M^(1/2) L M^(-1/2) from the unit vector ``start``.
 
     Yields (k, v_k, alpha_k, beta_k) one step at a time, each step one application of L;
     it keeps three vectors and stops after a zero beta (an invariant subspace).
     """
-    sqrt_volume = np.sqrt(op.volume)
     v_prev, v, u = np.zeros_like(start), start.copy(), np.empty_like(start)
     beta, k = 0.0, 0
     while True:
-        alpha, beta = loops.lanczos_step(op.indptr, op.indices, op.weights, op.diagonal, sqrt_volume,
-                                         v, v_prev, beta, u)
+        alpha, beta = op.lanczos_step(v, v_prev, beta, u)
         yield k, v, alpha, beta
         if beta == 0.0:
             return
@@ -40,7 +37,7 @@ def lanczos(op: Operator, start: np.ndarray):
         k += 1
 
 
-def _lanczos_extreme(op: Operator, most: int = 3000, tolerance: float = 1e-3) -> float:
+def _lanczos_extreme(op: LinearOperator, most: int = 3000, tolerance: float = 1e-3) -> float:
     """The spectral radius of L from above: the extreme Ritz value plus its residual bound.
 
     An eigenvalue lies within |beta_k s_k| of the Ritz value (s_k: the last component of
@@ -98,7 +95,7 @@ class Forcing:
 
 @dataclass
 class LinearSystem:
-    operator: Operator
+    operator: LinearOperator
     thermal_diffusivity: float
     source: np.ndarray  # the source term, K/s, per domain particle (with a forcing: its current piece)
     moisture_diffusivity: float | None = None

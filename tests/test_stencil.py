@@ -1,0 +1,167 @@
+"""The stencil path (engine/stencil.py) against CSR on the same lattice, its threads, and
+which path the engine takes."""
+
+import numba
+import numpy as np
+import pytest
+from numba.core.runtime import _nrt_python, rtsys
+
+from soilsph.engine import geometry
+from soilsph.engine.kernels import KERNELS, reach
+from soilsph.engine.operator import Operator, assemble, build
+from soilsph.engine.stencil import Stencil
+from soilsph.run import Engine
+
+from conftest import cylinder
+
+#: Each kernel at its natural ratio and at one that puts the support between lattice points.
+RATIOS = {"gaussian": (1.0, 0.9), "wendland_c2": (1.5, 1.3), "cubic_spline": (1.5, 1.7)}
+CASES = [(k, ratio) for k in sorted(KERNELS) for ratio in RATIOS[k]]
+#: Mirror signs (left, right, bottom, top): -1 held at the initial state, +1 insulated.
+EDGES = {"held edges": (-1, -1, -1, -1), "insulated edges": (1, 1, 1, 1), "mixed edges": (1, -1, 1, -1)}
+ARRANGEMENTS = ["rectangular", "staggered", *EDGES]
+TOLERANCE = 1e-12
+
+
+def lattice(arrangement, kernel, ratio, spacing=0.1):
+    depth = reach(kernel, ratio, spacing)
+    if arrangement in EDGES:
+        signs = dict(zip(("left", "right", "bottom", "top"), EDGES[arrangement]))
+        return geometry.mirrored_rectangle(spacing, 0.8, 0.9, depth, signs, [(0.1, -0.4, 0.25)], "volume_fraction")
+    return geometry.PLANE_ARRANGEMENTS[arrangement](spacing, 1.0, depth, 0.3, "volume_fraction")
+
+
+def relative(a, b):
+    return float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+@pytest.fixture(scope="module", params=[(a, k, r, c) for a in ARRANGEMENTS for k, r in CASES
+                                        for c in ("brookshaw", "corrected")],
+                ids=lambda p: f"{p[0]}-{p[1]}-{p[2]}-{p[3]}")
+def pair(request):
+    arrangement, kernel, ratio, operator = request.param
+    p = lattice(arrangement, kernel, ratio)
+    corrected = operator == "corrected"
+    return assemble(p, kernel, ratio, corrected=corrected), build(p, kernel, ratio, corrected=corrected,
+                                                                   path="stencil")
+
+
+def test_one_application_agrees_with_csr(pair):
+    csr, stencil = pair
+    assert isinstance(stencil, Stencil) and stencil.size == csr.size
+    x = np.random.default_rng(0).random(csr.size)
+    a, b = np.empty_like(x), np.empty_like(x)
+    csr.apply(x, a)
+    stencil.apply(x, b)
+    assert relative(b, a) <= TOLERANCE
+    # The matrix TR-BDF2 factorises, term by term.
+    diff = abs(stencil.matrix() - csr.matrix()).max() / abs(csr.matrix()).max()
+    assert diff <= TOLERANCE
+    assert stencil.gershgorin_bound() == pytest.approx(csr.gershgorin_bound(), rel=TOLERANCE)
+
+
+def test_a_short_euler_run_agrees_with_csr(pair):
+    csr, stencil = pair
+    n = csr.size
+    rng = np.random.default_rng(1)
+    th0, w0, src = rng.random(n), rng.random(n), rng.random(n)
+    dt = 1.0 / csr.gershgorin_bound()  # half the Gershgorin limit of lambda = 1: stable
+    runs = []
+    for op in (csr, stencil):
+        th, w, heat = th0.copy(), w0.copy(), th0.copy()
+        op.euler(1.0, 0.6, 0.05, src, dt, 15, th, w, np.empty(n), np.empty(n))
+        op.euler(1.0, 0.0, 0.0, src, dt, 15, heat, None, np.empty(n), None)
+        runs.append((th, w, heat))
+    for one, other in zip(*runs):
+        assert relative(other, one) <= TOLERANCE
+
+
+def test_lanczos_steps_agree_with_csr(pair):
+    csr, stencil = pair
+    n = csr.size
+    rng = np.random.default_rng(2)
+    v, v_prev = rng.random(n), rng.random(n)
+    u_csr, u_st = np.empty(n), np.empty(n)
+    alpha, norm = csr.lanczos_step(v, v_prev, 0.3, u_csr)
+    alpha_st, norm_st = stencil.lanczos_step(v, v_prev, 0.3, u_st)
+    assert alpha_st == pytest.approx(alpha, rel=TOLERANCE) and norm_st == pytest.approx(norm, rel=TOLERANCE)
+    assert relative(u_st, u_csr) <= TOLERANCE
+
+
+@pytest.mark.parametrize("arrangement", ARRANGEMENTS)
+def test_two_threads_give_the_same_bits_and_a_step_allocates_nothing(arrangement):
+    p = lattice(arrangement, "gaussian", 1.0, spacing=0.02)
+    op = build(p, "gaussian", 1.0, path="stencil")
+    n = op.size
+    rng = np.random.default_rng(3)
+    th0, w0, src = rng.random(n), rng.random(n), rng.random(n)
+    dt = 1.0 / op.gershgorin_bound()
+    results = []
+    _nrt_python.memsys_enable_stats()  # numba counts its allocations only when asked
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        th, w, work, work_w = th0.copy(), w0.copy(), np.empty(n), np.empty(n)
+        # numba counts the arrays it is handed (one record each per call), not per step.
+        counts = []
+        for steps in (1, 7):
+            before = rtsys.get_allocation_stats().alloc
+            op.euler(1.0, 0.6, 0.05, src, dt, steps, th, w, work, work_w)
+            counts.append(rtsys.get_allocation_stats().alloc - before)
+        assert counts[0] == counts[1]
+        th, w = th0.copy(), w0.copy()
+        op.euler(1.0, 0.6, 0.05, src, dt, 7, th, w, work, work_w)
+        applied = np.empty(n)
+        op.apply(th0, applied)
+        u = np.empty(n)
+        lanczos = op.lanczos_step(th0, w0, 0.2, u)
+        results.append((th, w, applied, u, np.array(lanczos)))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    _nrt_python.memsys_disable_stats()
+    for one, two in zip(*results):
+        np.testing.assert_array_equal(one, two)
+
+
+def test_the_corrected_stencil_is_exact_for_a_quadratic_and_conserves_a_constant():
+    p = lattice("staggered", "cubic_spline", 1.7)
+    op = build(p, "cubic_spline", 1.7, corrected=True)
+    f = np.sum(p.position[: p.n_inner] ** 2, axis=1)
+    out = np.empty_like(f)
+    op.apply(f, out)
+    inner = p.radius[: p.n_inner] < 1.0 - reach("cubic_spline", 1.7, 0.1)
+    np.testing.assert_allclose(out[inner], 4.0, rtol=1e-9)
+    op.apply(np.ones_like(f), out)
+    assert np.max(np.abs(out[inner])) < 1e-9 * op.gershgorin_bound()
+
+
+def test_the_particles_choose_the_path():
+    shallow = geometry.rectangular(0.1, 1.0, 0.15, 0.3, "volume_fraction")  # held layer thinner than the reach
+    assert isinstance(build(shallow, "gaussian", 1.0), Operator)
+    with pytest.raises(ValueError, match="not a complete lattice"):
+        build(shallow, "gaussian", 1.0, path="stencil")
+    for columns in (1, 2):  # one column would need images of images; two reach across
+        narrow = geometry.mirrored_rectangle(0.1, 0.05 * columns, 0.9, 0.3, dict(left=1, right=-1, bottom=1, top=1),
+                                             [(0.0, -0.4, 0.05)], "centre")
+        op = build(narrow, "gaussian", 1.0)
+        assert isinstance(op, Operator if columns == 1 else Stencil)
+        assert abs(op.matrix() - assemble(narrow, "gaussian", 1.0).matrix()).max() < 1e-12 * op.gershgorin_bound()
+    for arrangement, kind in (("rectangular", Stencil), ("staggered", Stencil), ("annular", Operator)):
+        sc = cylinder(domain={"radius": 1.0}, particles={"spacing": 0.1, "arrangement": arrangement})
+        assert isinstance(Engine.build(sc).operator, kind)
+    # float32 weights would save the stencil no bytes: it keeps its float64 table.
+    op = build(lattice("rectangular", "gaussian", 1.0), "gaussian", 1.0, precision="float32")
+    assert isinstance(op, Stencil) and op.weights.weight.dtype == np.float64
+
+
+def test_both_paths_write_the_same_dataset():
+    from soilsph import simulate
+
+    sc = cylinder(domain={"radius": 1.0}, particles={"spacing": 0.1, "arrangement": "staggered"},
+                  time={"end": 3600.0, "outputs": [1800.0, 3600.0], "integrator": "euler", "step": None})
+    csr, stencil = (simulate(sc, engine=Engine.build(sc, path=path)) for path in ("csr", "stencil"))
+    assert set(csr.variables) == set(stencil.variables) and set(csr.attrs) == set(stencil.attrs)
+    assert csr.attrs["explicit_step_limit"] == pytest.approx(stencil.attrs["explicit_step_limit"], rel=1e-12)
+    for name in ("temperature", "moisture"):
+        change = csr[name].values - csr[name].values[0, 0]
+        assert np.max(np.abs(stencil[name].values - csr[name].values)) <= TOLERANCE * np.max(np.abs(change))
+    # CSR also stores the pairs at exactly the support radius, whose weight is zero.
+    assert 0 < stencil.attrs["neighbour_entries"] <= csr.attrs["neighbour_entries"]
