@@ -219,14 +219,20 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 #   6 offset_dx, 7 offset_dy (int64, kinds x offsets): each offset's column shift and the
 #     column of 4/5 that holds its row; 8 weight (kinds x offsets): V_j c_ij;
 #   9 diagonal (kinds): -sum of the weights; 10 edge (2): the sign of the images beyond
-#     a row's first and last columns, 0 where beyond is held.
+#     a row's first and last columns, 0 where beyond is held;
+#   11-13 (``stencil_segments``): each row's segment of each offset, and each group's
+#     common run, which depend on the lattice alone.
 #
 # A row's sum runs over the offsets in groups of eight (then four) sharing one pass over
 # the columns that all of them read inside their source rows: the row being summed is
 # loaded and stored once per group instead of once per offset, whose loads and stores
-# would otherwise limit it (eight were about a sixth faster than four when tried, on a
-# shared machine).  What lies outside that common run (the ends of shorter rows,
-# the images past a row's ends) follows offset by offset.
+# would otherwise limit it.  What lies outside that common run (the ends of shorter
+# rows, the images past a row's ends) follows offset by offset.
+#
+# The row's code is inlined into each parallel loop (called, it costs each row a copy of
+# the stencil tuple and its reference counts, which both threads contend for); so it
+# reads its segments rather than working them out, and each loop holds one copy of it,
+# which keeps numba's first compilation short.
 
 
 @nb.njit(inline="always")
@@ -268,10 +274,14 @@ def _segment(op, r, kind, k, n):
 
 
 @nb.njit(inline="always")
-def _outside(op, r, kind, k, n, lo, hi, field, out):
-    """Offset k's terms outside the common run [lo, hi) of its group."""
-    c, base, a, b, first, length, shift = _segment(op, r, kind, k, n)
+def _outside(op, r, k, n, lo, hi, field, out):
+    """Offset k's terms outside the common run [lo, hi) of its group, from the row's
+    segments (``stencil_segments``)."""
+    c = op[11][r, k]
     if c != 0.0:
+        seg = op[12]
+        base, a, b, first, length, shift = (seg[r, k, 0], seg[r, k, 1], seg[r, k, 2], seg[r, k, 3], seg[r, k, 4],
+                                            seg[r, k, 5])
         start = np.int64(op[0][r])
         end = min(b, lo)
         if a < end:
@@ -290,53 +300,78 @@ def _outside(op, r, kind, k, n, lo, hi, field, out):
 
 @nb.njit(inline="always")
 def _stencil_row(op, r, field, out):
-    """out = L field on lattice row r."""
+    """out = L field on lattice row r.  Every offset's segment and every group's common
+    run were worked out at set-up (``stencil_segments``): the row only loads them, which
+    keeps this body, inlined into every loop that applies the stencil, small."""
     kind = op[3][r]
     start = op[0][r]
     n = np.int64(op[1][r])
     d = op[9][kind]
     for t in range(op[1][r]):
         out[start + t] = d * field[start + t]
-    count = op[8].shape[1]
-    k = 0
+    c, p, runs = op[11], op[12], op[13]
+    count = c.shape[1]
+    k, g = 0, 0
     while k + 8 <= count:
-        c0, p0, a0, b0, _, _, _ = _segment(op, r, kind, k, n)
-        c1, p1, a1, b1, _, _, _ = _segment(op, r, kind, k + 1, n)
-        c2, p2, a2, b2, _, _, _ = _segment(op, r, kind, k + 2, n)
-        c3, p3, a3, b3, _, _, _ = _segment(op, r, kind, k + 3, n)
-        c4, p4, a4, b4, _, _, _ = _segment(op, r, kind, k + 4, n)
-        c5, p5, a5, b5, _, _, _ = _segment(op, r, kind, k + 5, n)
-        c6, p6, a6, b6, _, _, _ = _segment(op, r, kind, k + 6, n)
-        c7, p7, a7, b7, _, _, _ = _segment(op, r, kind, k + 7, n)
-        lo = max(max(max(a0, a1), max(a2, a3)), max(max(a4, a5), max(a6, a7)))
-        hi = min(min(min(b0, b1), min(b2, b3)), min(min(b4, b5), min(b6, b7)))
+        lo, hi = runs[r, g, 0], runs[r, g, 1]
         if lo < hi:
-            _axpy8(out, start + np.uint64(lo), field, np.uint64(p0 + lo), np.uint64(p1 + lo), np.uint64(p2 + lo),
-                   np.uint64(p3 + lo), np.uint64(p4 + lo), np.uint64(p5 + lo), np.uint64(p6 + lo), np.uint64(p7 + lo),
-                   c0, c1, c2, c3, c4, c5, c6, c7, np.uint64(hi - lo))
-        else:
-            lo, hi = n, n
+            _axpy8(out, start + np.uint64(lo), field, np.uint64(p[r, k, 0] + lo), np.uint64(p[r, k + 1, 0] + lo),
+                   np.uint64(p[r, k + 2, 0] + lo), np.uint64(p[r, k + 3, 0] + lo), np.uint64(p[r, k + 4, 0] + lo),
+                   np.uint64(p[r, k + 5, 0] + lo), np.uint64(p[r, k + 6, 0] + lo), np.uint64(p[r, k + 7, 0] + lo),
+                   c[r, k], c[r, k + 1], c[r, k + 2], c[r, k + 3], c[r, k + 4], c[r, k + 5], c[r, k + 6], c[r, k + 7],
+                   np.uint64(hi - lo))
         for j in range(8):
-            _outside(op, r, kind, k + j, n, lo, hi, field, out)
+            _outside(op, r, k + j, n, lo, hi, field, out)
         k += 8
+        g += 1
     if k + 4 <= count:
-        c0, p0, a0, b0, _, _, _ = _segment(op, r, kind, k, n)
-        c1, p1, a1, b1, _, _, _ = _segment(op, r, kind, k + 1, n)
-        c2, p2, a2, b2, _, _, _ = _segment(op, r, kind, k + 2, n)
-        c3, p3, a3, b3, _, _, _ = _segment(op, r, kind, k + 3, n)
-        lo = max(max(a0, a1), max(a2, a3))
-        hi = min(min(b0, b1), min(b2, b3))
+        lo, hi = runs[r, g, 0], runs[r, g, 1]
         if lo < hi:
-            _axpy4(out, start + np.uint64(lo), field, np.uint64(p0 + lo), np.uint64(p1 + lo), np.uint64(p2 + lo),
-                   np.uint64(p3 + lo), c0, c1, c2, c3, np.uint64(hi - lo))
-        else:
-            lo, hi = n, n
+            _axpy4(out, start + np.uint64(lo), field, np.uint64(p[r, k, 0] + lo), np.uint64(p[r, k + 1, 0] + lo),
+                   np.uint64(p[r, k + 2, 0] + lo), np.uint64(p[r, k + 3, 0] + lo), c[r, k], c[r, k + 1], c[r, k + 2],
+                   c[r, k + 3], np.uint64(hi - lo))
         for j in range(4):
-            _outside(op, r, kind, k + j, n, lo, hi, field, out)
+            _outside(op, r, k + j, n, lo, hi, field, out)
         k += 4
     while k < count:
-        _outside(op, r, kind, k, n, n, n, field, out)
+        _outside(op, r, k, n, n, n, field, out)
         k += 1
+
+
+@nb.njit(cache=True)
+def stencil_segments(op):
+    """Each row's segment of each offset (``_segment``: its coefficient, and the index of
+    column 0's source, first and end column inside the source row, that row's first
+    particle, its length and the column shift), and each group's common run (the
+    columns every offset of a group of eight, then four, reads inside its source row;
+    (n, n) where they share none).  They depend on the lattice alone, so the loops that
+    apply the stencil read them instead of working them out every step."""
+    rows_total = op[0].size
+    count = op[8].shape[1]
+    groups = count // 8 + (1 if count % 8 >= 4 else 0)
+    coefficient = np.zeros((rows_total, count))
+    segment = np.zeros((rows_total, count, 6), dtype=np.int64)
+    runs = np.zeros((rows_total, max(groups, 1), 2), dtype=np.int64)
+    for r in range(rows_total):
+        kind = op[3][r]
+        n = np.int64(op[1][r])
+        for k in range(count):
+            c, base, a, b, first, length, shift = _segment(op, r, kind, k, n)
+            coefficient[r, k] = c
+            segment[r, k, 0], segment[r, k, 1], segment[r, k, 2] = base, a, b
+            segment[r, k, 3], segment[r, k, 4], segment[r, k, 5] = first, length, shift
+        k, g = 0, 0
+        while k + 4 <= count:
+            size = 8 if k + 8 <= count else 4
+            lo, hi = np.int64(0), n
+            for j in range(k, k + size):
+                lo, hi = max(lo, segment[r, j, 1]), min(hi, segment[r, j, 2])
+            if lo >= hi:
+                lo, hi = n, n
+            runs[r, g, 0], runs[r, g, 1] = lo, hi
+            k += size
+            g += 1
+    return coefficient, segment, runs
 
 
 # -- the stencil's loops ------------------------------------------------------------------
@@ -356,15 +391,16 @@ def stencil_apply(op, field, out):
 @nb.njit(inline="always")
 def _stencil_euler_row(op, r, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
     """One explicit Euler step of row r: L lands in the outputs, which the update then
-    overwrites in place."""
-    _stencil_row(op, r, theta, out_theta)
+    overwrites in place.  The fields take turns through one copy of the row's code."""
+    for f in range(1 if w.size == 0 else 2):
+        field, out = (theta, out_theta) if f == 0 else (w, out_w)
+        _stencil_row(op, r, field, out)
     first = op[0][r]
     if w.size == 0:
         for t in range(op[1][r]):
             i = first + t
             out_theta[i] = theta[i] + dt * (lam * out_theta[i] + source[i])
     else:
-        _stencil_row(op, r, w, out_w)
         for t in range(op[1][r]):
             i = first + t
             lt, lw = out_theta[i], out_w[i]
@@ -378,12 +414,10 @@ def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, 
     (heat alone: w and work_w empty); the buffers swap roles each step."""
     rows = op[0].size
     for half in range(n_steps):
-        if half % 2 == 0:
-            for r in nb.prange(rows):
-                _stencil_euler_row(op, r, lam, d_w, d_t, source, dt, theta, w, work_theta, work_w)
-        else:
-            for r in nb.prange(rows):
-                _stencil_euler_row(op, r, lam, d_w, d_t, source, dt, work_theta, work_w, theta, w)
+        a_theta, a_w, b_theta, b_w = (theta, w, work_theta, work_w) if half % 2 == 0 else \
+            (work_theta, work_w, theta, w)
+        for r in nb.prange(rows):  # one loop, not one per parity: each is a copy of the row's code
+            _stencil_euler_row(op, r, lam, d_w, d_t, source, dt, a_theta, a_w, b_theta, b_w)
     if n_steps % 2 == 1:
         theta[:] = work_theta
         w[:] = work_w

@@ -98,21 +98,11 @@ class Stencil(LinearOperator):
     source_row: np.ndarray  # int64 (rows, row offsets)
     source_sign: np.ndarray  # float64 (rows, row offsets)
     direct: np.ndarray  # bool (rows, row offsets)
+    loop_args: tuple  # what the loops read (``_loop_args``)
 
     @property
     def size(self) -> int:
         return int(self.lattice.row_length.sum())
-
-    @cached_property
-    def loop_args(self) -> tuple:
-        lat, tab = self.lattice, self.weights
-        start = np.concatenate([[0], np.cumsum(lat.row_length)[:-1]]).astype(np.uint64)
-        kind = lat.row_y % 2 if lat.staggered else np.zeros_like(lat.row_y)
-        most = (self.source_row.shape[1] - 1) // 2
-        edge = np.array(lat.mirror[:2] if lat.mirror is not None else (0.0, 0.0), dtype=float)
-        return (start, lat.row_length.astype(np.uint64), lat.row_x0.astype(np.int64), kind.astype(np.int64),
-                self.source_row, self.source_sign, tab.dx.astype(np.int64), (tab.dy + most).astype(np.int64),
-                tab.weight, tab.diagonal, edge)
 
     def apply(self, field, out):
         loops.stencil_apply(self.loop_args, field, out)
@@ -159,6 +149,19 @@ class Stencil(LinearOperator):
         return self
 
 
+def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np.ndarray) -> tuple:
+    """The stencil as the loops read it: the lattice's rows, the table, and each row's
+    segments (``loops.stencil_segments``), worked out here, with the rest of the set-up."""
+    start = np.concatenate([[0], np.cumsum(lat.row_length)[:-1]]).astype(np.uint64)
+    kind = lat.row_y % 2 if lat.staggered else np.zeros_like(lat.row_y)
+    most = (source_row.shape[1] - 1) // 2
+    edge = np.array(lat.mirror[:2] if lat.mirror is not None else (0.0, 0.0), dtype=float)
+    rows = (start, lat.row_length.astype(np.uint64), lat.row_x0.astype(np.int64), kind.astype(np.int64),
+            source_row, source_sign, tab.dx.astype(np.int64), (tab.dy + most).astype(np.int64),
+            tab.weight, tab.diagonal, edge)
+    return rows + loops.stencil_segments(rows)
+
+
 def build(particles: Particles, kernel: str, smoothing_ratio: float, corrected: bool = False) -> Stencil | None:
     """L for ``particles`` as a stencil, or None where they are not a complete lattice:
     no ``Lattice``, unequal volumes, a padding thinner than the kernel's reach, or a
@@ -177,4 +180,5 @@ def build(particles: Particles, kernel: str, smoothing_ratio: float, corrected: 
             return None
     most = int(np.abs(tab.dy).max())
     rows, sign, direct = _source_rows(lattice, np.arange(-most, most + 1))
-    return Stencil(lattice=lattice, weights=tab, cell=cell, source_row=rows, source_sign=sign, direct=direct)
+    return Stencil(lattice=lattice, weights=tab, cell=cell, source_row=rows, source_sign=sign, direct=direct,
+                   loop_args=_loop_args(lattice, tab, rows, sign))
