@@ -488,3 +488,25 @@ def test_a_figure_is_written_where_asked_with_its_pdf_and_nothing_else(small_rod
     assert main(["figure", "fig05", str(result), "-o", str(out)]) == 0
     assert sorted(os.listdir(out.parent)) == ["fig05", "fig05.pdf"]
     assert out.read_bytes().startswith(b"\x89PNG")
+
+
+@pytest.mark.parametrize("name, inputs, phrase", [
+    ("fig99", ["rod.nc"], "no figure named 'fig99'; the figures are fig02"),
+    ("fig05", ["rod.nc", "rod.nc"], "takes 1 file (run_nc), got 2"),
+    ("fig05", ["missing.nc"], "missing.nc: cannot read it as a NetCDF result (No such file or directory)"),
+    ("fig05", ["rod.yaml"], "rod.yaml: cannot read it as a NetCDF result (NetCDF: Unknown file format)"),
+    ("fig07", ["rod.nc"], "rod.nc is a rod run; this figure reads a cylinder run"),
+    ("fig02", ["rod.nc"], "rod.nc is a rod run; this figure reads a cylinder particle file"),
+    ("convergence", ["rod.nc"], "rod.nc is a rod run; this figure reads a gathered atlas"),
+    ("buried_maps", ["plain.nc"], "plain.nc is no soilsph result; this figure reads a buried run"),
+])
+def test_a_figure_of_the_wrong_files_exits_2_with_one_line_and_draws_nothing(small_rod, tmp_path, capsys, name,
+                                                                             inputs, phrase):
+    assert main(["run", str(small_rod), "-o", str(tmp_path / "rod.nc"), "-q"]) == 0
+    xr.Dataset({"a": ("x", [1.0])}).to_netcdf(tmp_path / "plain.nc")
+    capsys.readouterr()
+    out = tmp_path / "figures" / "f.png"
+    assert main(["figure", name, *(str(tmp_path / f) for f in inputs), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and phrase in err, err
+    assert not out.parent.exists()

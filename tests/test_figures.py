@@ -101,7 +101,7 @@ def drawings(files, tmp_path_factory):
         for name, inputs in CALLS.items():
             figs = []
             patch.setattr(figures, "_save", keeping(figs))
-            figures.FIGURES[name](*inputs(files), output=out / f"{name}.png")
+            figures.draw(name, *inputs(files), output=out / f"{name}.png")
             (kept[name],) = figs
     return out, kept
 
@@ -126,7 +126,7 @@ def test_figure_writes_png_and_pdf_with_legends_beside_the_data(drawings, name):
 
 def test_rod_sweep_figures_draw_without_moisture(files, tmp_path):
     for name in ("work_precision", "convergence"):
-        figures.FIGURES[name](files["rod_sweep"], output=tmp_path / f"{name}.png")
+        figures.draw(name, files["rod_sweep"], output=tmp_path / f"{name}.png")
         assert (tmp_path / f"{name}.pdf").is_file()
 
 
@@ -140,7 +140,7 @@ def test_water_content_below_zero_is_shaded_and_in_the_legend(drawings, name):
 
 
 def test_no_band_when_the_water_content_stays_admissible(files, drawn, tmp_path):
-    figures.FIGURES["fig10"](files["cylinder_runs"][0], output=tmp_path / "w.png")
+    figures.draw("fig10", files["cylinder_runs"][0], output=tmp_path / "w.png")
     ax = drawn[0].axes[0]
     assert not [p for p in ax.patches if p.get_label() == figures.INADMISSIBLE]
 
@@ -187,7 +187,7 @@ def test_convergence_ticks_are_the_swept_spacings(drawings):
 
 def test_importing_the_figures_leaves_the_backend_and_pyplot_alone(files, tmp_path):
     code = ("import sys, matplotlib; from soilsph.workflow import figures; "
-            f"figures.FIGURES['fig05']({str(files['rod'])!r}, output={str(tmp_path / 'rod.png')!r}); "
+            f"figures.draw('fig05', {str(files['rod'])!r}, output={str(tmp_path / 'rod.png')!r}); "
             "print(matplotlib.get_backend(), 'matplotlib.pyplot' in sys.modules)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env={**os.environ, "MPLBACKEND": "svg"})

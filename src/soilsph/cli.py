@@ -58,9 +58,9 @@ def _particles(args) -> int:
 
 
 def _figure(args) -> int:
-    from .workflow.figures import FIGURES
+    from .workflow.figures import draw
 
-    FIGURES[args.name](*args.inputs, output=args.output)
+    draw(args.name, *args.inputs, output=args.output)
     return 0
 
 
@@ -178,6 +178,10 @@ def _refuse_before_work(args) -> None:
     from .threads import requested_without_pool
 
     check(*_paths(args))
+    if args.command == "figure":
+        from .workflow.figures import check_inputs
+
+        check_inputs(args.name, args.inputs)
     if hasattr(args, "threads"):
         requested_without_pool(args.threads)
     scenario, source = _scenario_to_run(args)
@@ -284,10 +288,10 @@ def _dispatch(argv) -> int:
 
 def _exit_status(err: Exception) -> int | None:
     """The exit status of an error that ends a command with one line; None for a bug."""
-    from .errors import OutputError, StabilityError, StepRefused, TooLargeError, WriteError
+    from .errors import InputError, OutputError, StabilityError, StepRefused, TooLargeError, WriteError
     from .threads import ThreadsError
 
-    if isinstance(err, (OutputError, TooLargeError, StepRefused, ThreadsError)):
+    if isinstance(err, (InputError, OutputError, TooLargeError, StepRefused, ThreadsError)):
         return EXIT_BAD_INPUT
     if isinstance(err, StabilityError):
         return EXIT_RUN_FAILED

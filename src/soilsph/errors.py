@@ -25,6 +25,11 @@ class OutputError(ValueError):
     """An output path that the write at the end of a run could not make: refused before the run."""
 
 
+class InputError(ValueError):
+    """An input the command cannot use (a file that is missing or not a result, a figure
+    it does not know, the wrong number of files): refused before the work."""
+
+
 class TooLargeError(ValueError):
     """A run whose estimated memory or time does not fit this machine: refused before allocating."""
 

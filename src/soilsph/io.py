@@ -6,6 +6,7 @@ from pathlib import Path
 
 import xarray as xr
 
+from .errors import InputError
 from .files import replacing, signals_held
 
 
@@ -25,7 +26,27 @@ def write(dataset: xr.Dataset, path: str | Path) -> Path:
     return Path(path)
 
 
+def read_attributes(path: str | Path) -> dict:
+    """A result file's global attributes alone (its variables stay unread)."""
+    import netCDF4
+
+    try:
+        with signals_held(), netCDF4.Dataset(path) as nc:
+            return {name: nc.getncattr(name) for name in nc.ncattrs()}
+    except (OSError, ValueError) as err:
+        raise _unreadable(path, err) from None
+
+
 def read(path: str | Path) -> xr.Dataset:
-    """Open a result file (loaded into memory, file closed; a stop signal waits for it)."""
-    with signals_held(), xr.open_dataset(path, engine="netcdf4") as ds:
-        return ds.load()
+    """Open a result file (loaded into memory, file closed; a stop signal waits for it).
+    A file that is missing or not NetCDF raises ``InputError`` naming it."""
+    try:
+        with signals_held(), xr.open_dataset(path, engine="netcdf4") as ds:
+            return ds.load()
+    except (OSError, ValueError) as err:
+        raise _unreadable(path, err) from None
+
+
+def _unreadable(path, err: Exception) -> InputError:
+    reason = err.strerror if isinstance(err, OSError) and err.strerror else str(err).split(":")[0]
+    return InputError(f"{path}: cannot read it as a NetCDF result ({reason})")

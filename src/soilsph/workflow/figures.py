@@ -8,7 +8,11 @@ through the scene (``soilsph.scenes``).  Legends sit outside the axes, so they n
 
 from __future__ import annotations
 
+import inspect
+import json
+from dataclasses import dataclass
 from functools import partial
+from typing import Callable
 from pathlib import Path
 
 import matplotlib
@@ -20,8 +24,9 @@ from matplotlib.collections import PatchCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle, Wedge
 
+from ..errors import InputError
 from ..files import replacing
-from ..io import read
+from ..io import read, read_attributes
 from ..labels import format_time, time_unit
 from ..scenario import scenario_from_json
 
@@ -520,18 +525,73 @@ def buried_sources(run_nc, output) -> None:
         _save(fig, output)
 
 
+@dataclass(frozen=True)
+class Drawing:
+    """A figure: what draws it, and what it reads: a ``run`` result, a ``particles`` file
+    (``soilsph particles``) or a gathered ``atlas``; a run or particles of ``scenes``."""
+
+    draw: Callable
+    reads: str
+    scenes: tuple[str, ...] = ()
+
+
 FIGURES = {
-    "fig02": arrangement,
-    "fig03": arrangement,
-    "fig04": arrangement,
-    "fig05": rod,
-    "fig07": partial(_profiles, name="temperature", number=7),
-    "fig08": partial(_profiles, name="moisture", number=8),
-    "fig09": partial(_histories, name="temperature", number=9),
-    "fig10": partial(_histories, name="moisture", number=10),
-    "work_precision": work_precision,
-    "convergence": convergence,
-    "error_profiles": error_profiles,
-    "buried_maps": buried_maps,
-    "buried_sources": buried_sources,
+    "fig02": Drawing(arrangement, "particles", ("cylinder",)),
+    "fig03": Drawing(arrangement, "particles", ("cylinder",)),
+    "fig04": Drawing(arrangement, "particles", ("cylinder",)),
+    "fig05": Drawing(rod, "run", ("rod",)),
+    "fig07": Drawing(partial(_profiles, name="temperature", number=7), "run", ("cylinder",)),
+    "fig08": Drawing(partial(_profiles, name="moisture", number=8), "run", ("cylinder",)),
+    "fig09": Drawing(partial(_histories, name="temperature", number=9), "run", ("cylinder",)),
+    "fig10": Drawing(partial(_histories, name="moisture", number=10), "run", ("cylinder",)),
+    "work_precision": Drawing(work_precision, "atlas"),
+    "convergence": Drawing(convergence, "atlas"),
+    "error_profiles": Drawing(error_profiles, "run", ("cylinder",)),
+    "buried_maps": Drawing(buried_maps, "run", ("buried",)),
+    "buried_sources": Drawing(buried_sources, "run", ("buried",)),
 }
+
+
+def draw(name: str, *inputs, output) -> None:
+    FIGURES[name].draw(*inputs, output=output)
+
+
+def check_inputs(name: str, inputs: list[str]) -> None:
+    """Refuse a figure this module does not draw, a count of files it does not take, and
+    a file that is not what it reads, from the files' attributes, before any is read."""
+    if name not in FIGURES:
+        raise InputError(f"figure: no figure named {name!r}; the figures are {', '.join(FIGURES)}")
+    drawing = FIGURES[name]
+    parameters = inspect.signature(drawing.draw).parameters.values()
+    wanted = [p.name for p in parameters if p.kind is p.POSITIONAL_OR_KEYWORD and p.name != "output"
+              and p.default is p.empty]
+    if not any(p.kind is p.VAR_POSITIONAL for p in parameters) and len(inputs) != len(wanted):
+        raise InputError(f"figure {name}: takes {len(wanted)} file{'s' if len(wanted) > 1 else ''} "
+                         f"({', '.join(wanted)}), got {len(inputs)}")
+    for path in inputs:
+        what, scene = _kind(path)
+        if what != drawing.reads or (drawing.scenes and scene not in drawing.scenes):
+            raise InputError(f"figure {name}: {path} is {_named(what, (scene,) if scene else ())}; "
+                             f"this figure reads {_named(drawing.reads, drawing.scenes)}")
+
+
+_KINDS = {"run": "run", "particles": "particle file", "atlas": "gathered atlas"}
+
+
+def _named(what: str, scenes: tuple[str, ...]) -> str:
+    if what not in _KINDS:
+        return what
+    words = f"{' or '.join(scenes)} {_KINDS[what]}" if scenes else _KINDS[what]
+    return ("an " if words[0] in "aeiou" else "a ") + words
+
+
+def _kind(path) -> tuple[str, str | None]:
+    """("run" | "particles" | "atlas" | "no soilsph result", scene) of a NetCDF file,
+    from its attributes."""
+    ds = read_attributes(path)
+    if "base_scenario" in ds:
+        return "atlas", None
+    if "scenario" not in ds:
+        return "no soilsph result", None
+    scene = json.loads(ds["scenario"]).get("scene")
+    return ("run" if "steps" in ds else "particles"), scene
