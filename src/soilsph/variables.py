@@ -141,7 +141,9 @@ ATTRIBUTES: dict[str, Attribute] = {
     "neighbour_entries": Attribute("1", "stored entries of the SPH operator (neighbour pairs, both ways)"),
     # the run's cost
     "steps": Attribute("1", "time steps (Krylov: basis vectors)"),
-    "operator_applications": Attribute("1", "applications of the SPH operator to one field"),
+    "operator_applications": Attribute("1", "passes of the SPH operator: an Euler step or an RKL2 stage (both "
+                                            "fields in one pass) counts one, TR-BDF2 each product with one field, "
+                                            "Krylov each basis vector twice (built, then summed)"),
     "linear_solves": Attribute("1", "sparse linear solves (TR-BDF2)"),
     "threads": Attribute("1", "threads the engine's loops ran on"),
     "setup_wall_time": Attribute("s", "wall time of arrangement, neighbour search, operator and spectral bound"),
