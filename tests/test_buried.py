@@ -35,7 +35,7 @@ def buried(**changes):
     return parse_scenario(buried_dict(**changes))
 
 
-def small(spacing=0.01, surface="held", sides="insulated", sources=TWO, outputs=(3e4, 1e5, 3e5), integrator="krylov",
+def small(spacing=0.01, surface="held", sides="insulated", sources=TWO, outputs=(1e4, 3e4, 1e5, 3e5), integrator="krylov",
           **changes):
     """Two sources of radius 0.1 m in 1 m x 0.6 m of soil: 6,000 particles at R/10."""
     return buried(surface=surface, sides=sides, domain={"half_width": 0.5, "depth": 0.6}, sources=sources,
@@ -132,6 +132,28 @@ def test_sources_with_one_load_share_one_pattern_and_constant_loads_need_no_forc
     assert shipped.independent_loads() == 1 and len(shipped.change_points()) == 60
 
 
+def test_the_engine_drives_the_operator_with_each_source_as_the_operator_sees_it():
+    sc = small(spacing=0.02)
+    engine = Engine.build(sc)
+    parts, op = engine.particles, engine.operator
+    c = sc.source_spread()
+    # the Gaussian at h = spacing: L = Delta + (h^2 / 8) Delta^2, of which the cell gives h^2 / 24
+    assert c == pytest.approx(0.02**2 / 12, rel=1e-2)
+    fraction = parts.source_fraction
+    applied = np.empty_like(fraction)
+    for row, out in zip(fraction, applied):
+        op.apply(row, out)
+    patterns = engine.system.forcing.patterns
+    np.testing.assert_allclose(patterns[0], 2e-3 * (fraction[0] + c * applied[0]), rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(patterns[1], fraction[1] + c * applied[1], rtol=1e-12, atol=1e-15)
+    # the same heat goes in, and nowhere is it taken out
+    volume = parts.volume[: parts.n_inner]
+    np.testing.assert_allclose(patterns @ volume, [2e-3, 1.0] * (fraction @ volume), rtol=1e-12)
+    assert np.all(patterns >= -1e-14 * patterns.max(axis=1, keepdims=True))  # to round-off
+    # the disk's share itself, and so the source means, stay the cells'
+    np.testing.assert_array_equal(fraction, sc.build_particles().source_fraction)
+
+
 def test_the_estimate_counts_the_particles_images_and_loads():
     sc = small(spacing=0.02)
     engine = Engine.build(sc)
@@ -152,7 +174,8 @@ def _errors(ds) -> tuple[float, float]:
 
 @pytest.mark.parametrize("sides", ["insulated", "held"])
 def test_two_sources_under_a_held_surface_at_ten_spacings_per_radius(sides):
-    # From k t / R^2 = 3 on; at k t / R^2 = 1 the moisture error is 2.5e-3.
+    # From k t / R^2 = 1 on.  Earlier the load's switching on is what the lattice resolves
+    # worst (at k t / R^2 = 0.3, w is 5e-3 off), and that error falls as the spacing squared.
     ds = simulate(small(sides=sides))
     theta, w = _errors(ds)
     assert theta <= 2e-3 and w <= 2e-3, (theta, w)
@@ -259,5 +282,5 @@ def test_the_shipped_scene_runs_to_its_stated_accuracy(tmp_path):
         ds.load()
     _check_source_variables(ds, load_scenario(SCENES / "buried.yaml"))
     assert _errors(ds)[0] <= 1e-3 and _errors(ds)[1] <= 1e-3
-    assert float(ds.source_temperature_error.max()) <= 2e-3
+    assert float(ds.source_temperature_error.max()) <= 1e-3
     assert math.isclose(float(ds.time[-1]), 30 * 86400.0)

@@ -15,7 +15,7 @@ from . import results, threads
 from .engine.geometry import Particles
 from .engine.integrators import INTEGRATORS, Integrator, State
 from .engine.operator import LinearOperator, build
-from .engine.system import LinearSystem, StabilityError
+from .engine.system import Forcing, LinearSystem, StabilityError, spread
 from .scenes import Scene
 
 
@@ -25,6 +25,13 @@ def build_system(scenario: Scene, particles: Particles, op: LinearOperator) -> L
     m = scenario.material
     source = scenario.source_term(particles)
     forcing = scenario.forcing(particles)
+    coefficient = scenario.source_spread()
+    if coefficient:  # the scene's source as its operator sees it (Scene.source_spread)
+        if forcing is None:
+            source = spread(op, source, coefficient)
+        else:
+            forcing = Forcing(np.array([spread(op, p, coefficient) for p in forcing.patterns]), forcing.schedules)
+            source = forcing.rate(0.0, np.zeros(particles.n_inner))
     if scenario.has_moisture:
         return LinearSystem(op, m.thermal_diffusivity, source, m.moisture_diffusivity,
                             m.thermal_moisture_diffusivity, forcing=forcing)

@@ -67,6 +67,20 @@ def table(kernel: str, smoothing_ratio: float, spacing: float, staggered: bool, 
                  weight=np.array([k[2] for k in per_kind]), distance=max(k[3] for k in per_kind))
 
 
+def moments(kernel: str, smoothing_ratio: float, spacing: float, corrected: bool) -> tuple[float, float]:
+    """(m2, m4) of the square lattice's weights: m2 = sum_j w_j x_j^2 (2 when corrected)
+    and m4 the angular mean of sum_j w_j (e . r_j)^4 over directions e, m^2.
+
+    They are L's Taylor series to fourth order, L = (m2 / 2) Delta + (m4 / 24) Delta^2
+    (the lattice's small anisotropy in the fourth order averaged out), so they say how
+    the operator smooths what it differentiates (``scenes.buried``'s source).
+    """
+    t = table(kernel, smoothing_ratio, spacing, staggered=False, corrected=corrected)
+    x, y, w = spacing * t.dx[0], spacing * t.dy[0], t.weight[0]
+    # mean over e = (cos a, sin a) of (x cos a + y sin a)^4: 3/8 (x^4 + y^4) + 3/4 x^2 y^2
+    return float(w @ x**2), float(w @ (0.375 * (x**4 + y**4) + 0.75 * x**2 * y**2))
+
+
 def _source_rows(lattice: Lattice, dys: np.ndarray):
     """For each row and row offset: the domain row read (-1: none, held), the sign it
     carries, and whether it is the lattice row itself rather than an image."""

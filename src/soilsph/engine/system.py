@@ -69,6 +69,15 @@ def _lanczos_extreme(op: LinearOperator, most: int = 3000, tolerance: float = 1e
     return min(upper, bound)
 
 
+def spread(op: LinearOperator, pattern: np.ndarray, coefficient: float) -> np.ndarray:
+    """pattern + coefficient L pattern: a source pattern smoothed by the operator itself
+    (coefficient, m^2, small enough that no entry turns negative), which keeps its total
+    sum_i V_i pattern_i wherever the pattern is away from held particles."""
+    out = np.empty_like(pattern)
+    op.apply(np.ascontiguousarray(pattern), out)
+    return pattern + coefficient * out
+
+
 @dataclass(frozen=True)
 class Forcing:
     """A source term that changes in time: sum_k q_k(t) pattern_k, each q_k piecewise

@@ -69,6 +69,11 @@ class Scene(Model):
         when ``source_term`` holds for all time."""
         return None
 
+    def source_spread(self) -> float:
+        """c, m^2: the engine drives the operator L with pattern + c L pattern instead of
+        the source pattern itself (``engine.system.spread``); 0: the pattern as it is."""
+        return 0.0
+
     # -- asked by the Dataset ----------------------------------------------------------
 
     def exact_fields(self, particles: geometry.Particles, t: float) -> tuple[np.ndarray, np.ndarray | None]:

@@ -215,6 +215,26 @@ class Buried(CoupledScene):
             return self._loads(particles)[0][0]
         return forcing.rate(0.0, np.zeros(particles.n_inner))
 
+    def source_spread(self) -> float:
+        """The source as the operator sees it, so that a disk's sharp edge adds no error of
+        its own at second order (the Collatz "Mehrstellen" right-hand side).
+
+        On the lattice L = (m2 / 2) Delta (1 + a Delta) + O(h^4), a = m4 / (12 m2)
+        (``engine.stencil.moments``): L differentiates the field smoothed as by a Gaussian
+        of variance 2a per axis.  The exact solution's residual in the discrete equations
+        is then a Delta theta_t, smooth for t > 0, plus f_h - (1 + a Delta) f for the
+        pattern f_h, which lives on the disk's edge, where f jumps (and the moisture
+        equation's is a Delta w_t, with no edge term).  A cell's share of the disk is f
+        smoothed by the cell, (1 + spacing^2 / 24 Delta) f, so the rest, (a - spacing^2 /
+        24) Delta, is added with L itself: c = (a - spacing^2 / 24) / (m2 / 2).  The
+        disk's share (``source_fraction``, and the source means) stays the cell's.
+        """
+        from ..engine import stencil  # here, not above: it loads numba
+
+        p = self.particles
+        m2, m4 = stencil.moments(p.kernel, p.smoothing_ratio, p.spacing, p.operator == "corrected")
+        return (m4 / (12.0 * m2) - p.spacing**2 / 24.0) / (0.5 * m2)
+
     def independent_loads(self) -> int:
         from ..schedule import Schedule
 
