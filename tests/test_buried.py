@@ -154,6 +154,19 @@ def test_the_engine_drives_the_operator_with_each_source_as_the_operator_sees_it
     np.testing.assert_array_equal(fraction, sc.build_particles().source_fraction)
 
 
+@pytest.mark.parametrize("sides", ["insulated", "held"])
+def test_a_source_mean_from_the_exact_values_at_the_particles_is_the_exact_mean(sides):
+    # what the particles' values alone cost the means, with no error in the values (a sum
+    # weighted by the particles' shares of the disk is off by 1e-3 here)
+    sc = small(sides=sides, sources=[TWO[0], {**TWO[1], "x": 0.38}])  # one 0.02 m off a side
+    parts = sc.build_particles()
+    exact = np.array([sc.exact_fields(parts, t) for t in sc.time.outputs])  # (time, 2, particle)
+    for field in (0, 1):
+        mean = sc.source_means(parts, exact[:, field])
+        reference = np.array([sc.exact_source_means(t)[field] for t in sc.time.outputs])
+        assert np.max(np.abs(mean / reference - 1)) <= 1e-4, field
+
+
 def test_the_estimate_counts_the_particles_images_and_loads():
     sc = small(spacing=0.02)
     engine = Engine.build(sc)
@@ -252,9 +265,10 @@ def _check_source_variables(ds, sc):
     for name, units in (("source_temperature", "degC"), ("source_temperature_exact", "degC"),
                         ("source_temperature_error", "1"), ("source_moisture", "1"), ("source_moisture_exact", "1")):
         assert ds[name].dims == ("time", "source") and ds[name].attrs["units"] == units, name
-    share = ds.volume * ds.source_fraction
-    mean = (ds.temperature * share).sum("particle") / share.sum("particle")
-    np.testing.assert_allclose(ds.source_temperature.values, mean.transpose("time", "source").values, rtol=1e-12)
+    parts = sc.build_particles()
+    for name, initial in (("temperature", 15.0), ("moisture", 0.2)):
+        mean = sc.source_means(parts, ds[name].values - initial)
+        np.testing.assert_allclose(ds[f"source_{name}"].values - initial, mean, rtol=1e-12)
     rise, exact = ds.source_temperature - 15.0, ds.source_temperature_exact - 15.0
     np.testing.assert_allclose(ds.source_temperature_error.values, np.abs(rise - exact) / np.abs(exact), rtol=1e-9)
 

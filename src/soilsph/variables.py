@@ -65,8 +65,8 @@ def _source_mean(words: str, units: str, exact: bool) -> Variable:
                         comment="soilsph.images: the image sums averaged over the disk by Gauss-Legendre in r and "
                                 "the trapezoid rule in angle")
     return Variable(("time", "source"), units, f"{words} averaged over the source's disk",
-                    comment="sum_i V_i f_i u_i / sum_i V_i f_i over the particles i, V_i the particle volume and f_i "
-                            "its share of the source (source_fraction)")
+                    comment="a bicubic spline through the particles' values (continued beyond each edge by its "
+                            "mirror images) averaged over the disk by the exact means' rule")
 
 
 VARIABLES: dict[str, Variable] = {

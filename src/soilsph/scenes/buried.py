@@ -286,22 +286,50 @@ class Buried(CoupledScene):
 
         return {"source": ("source", [s.name for s in self.sources], attrs("source"))}
 
+    def source_means(self, particles, fields: np.ndarray) -> np.ndarray:
+        """Each field of ``fields`` (time x domain particle) averaged over each source's
+        disk, (time, source): a bicubic spline through the lattice's values, continued
+        beyond each edge by its mirror images, integrated by the exact means' rule
+        (``images.disk_mean``).
+
+        A sum of the particles weighted by their share of the disk errs at second order,
+        as large as the field's own error at the disk: each cut cell's centre is not the
+        centre of its part inside the disk.  The spline errs at third, from the strip
+        along the edge where the field's curvature jumps.
+        """
+        from scipy.interpolate import RectBivariateSpline
+
+        from .. import images  # here, not above: it loads scipy and numba
+
+        carrier, sign = particles.carriers()
+        spacing, pos = particles.spacing, particles.position
+        column, row = (np.rint((pos[:, a] - pos[:, a].min()) / spacing).astype(np.int64) for a in (0, 1))
+        shape = (column.max() + 1, row.max() + 1)
+        if len(pos) != shape[0] * shape[1] or np.unique(column * shape[1] + row).size != len(pos):
+            raise AssertionError("the particles and their images do not fill a rectangle of the lattice")
+        xs = pos[:, 0].min() + spacing * np.arange(shape[0])
+        ys = pos[:, 1].min() + spacing * np.arange(shape[1])
+        disks = [images.Source(s.x, s.y, s.radius, s.schedule) for s in self.sources]
+        out = np.empty((len(fields), len(disks)))
+        grid = np.empty(shape)
+        for k, field in enumerate(fields):
+            grid[column, row] = np.concatenate([field, sign * field[carrier]])
+            spline = RectBivariateSpline(xs, ys, grid, kx=3, ky=3)
+            out[k] = [images.disk_mean(spline.ev, d) for d in disks]
+        return out
+
     def result_variables(self, particles, theta, w) -> dict:
-        """Each source's mean temperature and water content over its disk, numerical (the
-        particles weighted by volume and their share of the disk) and exact, and the
-        relative error of the mean temperature rise."""
+        """Each source's mean temperature and water content over its disk, numerical
+        (``source_means``) and exact, and the relative error of the mean temperature rise."""
         from ..variables import attrs, dims
 
-        n = particles.n_inner
-        share = particles.volume[:n] * particles.source_fraction
-        share = share / share.sum(axis=1, keepdims=True)
         exact = np.array([self.exact_source_means(t) for t in self.time.outputs])  # (time, 2, source)
-        theta_mean, theta_exact = theta @ share.T, exact[:, 0]
+        theta_mean, theta_exact = self.source_means(particles, theta), exact[:, 0]
         t0, w0 = self.initial.temperature, self.initial.moisture
         error = np.abs(theta_mean - theta_exact) / np.where(theta_exact != 0, np.abs(theta_exact), 1.0)
         out = {"source_temperature": t0 + theta_mean, "source_temperature_exact": t0 + theta_exact,
                "source_temperature_error": error,
-               "source_moisture": w0 + w @ share.T, "source_moisture_exact": w0 + exact[:, 1]}
+               "source_moisture": w0 + self.source_means(particles, w), "source_moisture_exact": w0 + exact[:, 1]}
         return {name: (dims(name), values, attrs(name)) for name, values in out.items()}
 
     # -- the cost estimate -----------------------------------------------------------------
