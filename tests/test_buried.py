@@ -261,6 +261,7 @@ def test_the_steady_state_below_a_held_surface_is_kennellys_within_1e_2():
 def _check_source_variables(ds, sc):
     assert list(ds.source.values) == [s.name for s in sc.sources] and "units" not in ds.source.attrs
     assert "r" not in ds.coords  # no one centre to measure from
+    assert ds.attrs["source_spread"] == sc.source_spread()
     assert ds.source_fraction.dims == ("source", "particle")
     for name, units in (("source_temperature", "degC"), ("source_temperature_exact", "degC"),
                         ("source_temperature_error", "1"), ("source_moisture", "1"), ("source_moisture_exact", "1")):

@@ -78,7 +78,8 @@ VARIABLES: dict[str, Variable] = {
     "volume_line": Variable(("particle",), "m", "particle volume: its share of the line (length)"),
     "source": Variable(("source",), None, "source name"),
     "source_fraction": Variable(("particle",), "1", "fraction of the particle's source term that is switched on",
-                                comment="with several sources (buried), one row per source: dims (source, particle)"),
+                                comment="with several sources (buried), one row per source: dims (source, particle); "
+                                        "the buried scene's engine spreads each row once (attribute source_spread)"),
     "temperature": Variable(("time", "particle"), "degC", "soil temperature, T0 + theta", "soil_temperature"),
     "moisture": Variable(("time", "particle"), "1", "volumetric water content, initial + w"),
     "moisture_inadmissible": Variable(
@@ -149,6 +150,8 @@ ATTRIBUTES: dict[str, Attribute] = {
     # verification
     "error_region": Attribute(None, "the particles the error variables are taken over"),
     "exact_boundary_radius": Attribute("m", "where the exact solution holds the initial state (cylinder)"),
+    "source_spread": Attribute("m2", "c: the operator L is driven with each source's share of the cells, "
+                                     "spread once by L, share + c L share (buried)"),
     # sweeps
     "sweep_point": Attribute(None, "the sweep point a run belongs to, as its results folder names it"),
     "base_scenario": Attribute(None, "a gathered sweep's first run's scenario, JSON (each point changes it)"),

@@ -281,6 +281,9 @@ class Buried(CoupledScene):
 
     # -- the Dataset's extras --------------------------------------------------------------
 
+    def result_attrs(self, particles) -> dict:
+        return {"source_spread": float(self.source_spread())}
+
     def result_coords(self, particles) -> dict:
         from ..variables import attrs
 
