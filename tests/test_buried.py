@@ -35,8 +35,8 @@ def buried(**changes):
     return parse_scenario(buried_dict(**changes))
 
 
-def small(spacing=0.01, surface="held", sides="insulated", sources=TWO, outputs=(1e4, 3e4, 1e5, 3e5), integrator="krylov",
-          **changes):
+def small(spacing=0.01, surface="held", sides="insulated", sources=TWO, outputs=(1e4, 3e4, 1e5, 3e5),
+          integrator="krylov", **changes):
     """Two sources of radius 0.1 m in 1 m x 0.6 m of soil: 6,000 particles at R/10."""
     return buried(surface=surface, sides=sides, domain={"half_width": 0.5, "depth": 0.6}, sources=sources,
                   particles={"spacing": spacing},
