@@ -35,8 +35,8 @@ def buried(**changes):
     return parse_scenario(buried_dict(**changes))
 
 
-def small(spacing=0.01, surface="held", sides="insulated", sources=TWO, outputs=(3e4, 1e5, 3e5), integrator="krylov",
-          **changes):
+def small(spacing=0.01, surface="held", sides="insulated", sources=TWO, outputs=(1e4, 3e4, 1e5, 3e5),
+          integrator="krylov", **changes):
     """Two sources of radius 0.1 m in 1 m x 0.6 m of soil: 6,000 particles at R/10."""
     return buried(surface=surface, sides=sides, domain={"half_width": 0.5, "depth": 0.6}, sources=sources,
                   particles={"spacing": spacing},
@@ -132,6 +132,41 @@ def test_sources_with_one_load_share_one_pattern_and_constant_loads_need_no_forc
     assert shipped.independent_loads() == 1 and len(shipped.change_points()) == 60
 
 
+def test_the_engine_drives_the_operator_with_each_source_as_the_operator_sees_it():
+    sc = small(spacing=0.02)
+    engine = Engine.build(sc)
+    parts, op = engine.particles, engine.operator
+    c = sc.source_spread()
+    # the Gaussian at h = spacing: L = Delta + (h^2 / 8) Delta^2, of which the cell gives h^2 / 24
+    assert c == pytest.approx(0.02**2 / 12, rel=1e-2)
+    fraction = parts.source_fraction
+    applied = np.empty_like(fraction)
+    for row, out in zip(fraction, applied):
+        op.apply(row, out)
+    patterns = engine.system.forcing.patterns
+    np.testing.assert_allclose(patterns[0], 2e-3 * (fraction[0] + c * applied[0]), rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(patterns[1], fraction[1] + c * applied[1], rtol=1e-12, atol=1e-15)
+    # the same heat goes in, and nowhere is it taken out
+    volume = parts.volume[: parts.n_inner]
+    np.testing.assert_allclose(patterns @ volume, [2e-3, 1.0] * (fraction @ volume), rtol=1e-12)
+    assert np.all(patterns >= -1e-14 * patterns.max(axis=1, keepdims=True))  # to round-off
+    # the disk's share itself, and so the source means, stay the cells'
+    np.testing.assert_array_equal(fraction, sc.build_particles().source_fraction)
+
+
+@pytest.mark.parametrize("sides", ["insulated", "held"])
+def test_a_source_mean_from_the_exact_values_at_the_particles_is_the_exact_mean(sides):
+    # what the particles' values alone cost the means, with no error in the values (a sum
+    # weighted by the particles' shares of the disk is off by 1e-3 here)
+    sc = small(sides=sides, sources=[TWO[0], {**TWO[1], "x": 0.38}])  # one 0.02 m off a side
+    parts = sc.build_particles()
+    exact = np.array([sc.exact_fields(parts, t) for t in sc.time.outputs])  # (time, 2, particle)
+    for field in (0, 1):
+        mean = sc.source_means(parts, exact[:, field])
+        reference = np.array([sc.exact_source_means(t)[field] for t in sc.time.outputs])
+        assert np.max(np.abs(mean / reference - 1)) <= 1e-4, field
+
+
 def test_the_estimate_counts_the_particles_images_and_loads():
     sc = small(spacing=0.02)
     engine = Engine.build(sc)
@@ -152,7 +187,8 @@ def _errors(ds) -> tuple[float, float]:
 
 @pytest.mark.parametrize("sides", ["insulated", "held"])
 def test_two_sources_under_a_held_surface_at_ten_spacings_per_radius(sides):
-    # From k t / R^2 = 3 on; at k t / R^2 = 1 the moisture error is 2.5e-3.
+    # From k t / R^2 = 1 on.  Earlier the load's switching on is what the lattice resolves
+    # worst (at k t / R^2 = 0.3, w is 5e-3 off), and that error falls as the spacing squared.
     ds = simulate(small(sides=sides))
     theta, w = _errors(ds)
     assert theta <= 2e-3 and w <= 2e-3, (theta, w)
@@ -225,13 +261,15 @@ def test_the_steady_state_below_a_held_surface_is_kennellys_within_1e_2():
 def _check_source_variables(ds, sc):
     assert list(ds.source.values) == [s.name for s in sc.sources] and "units" not in ds.source.attrs
     assert "r" not in ds.coords  # no one centre to measure from
+    assert ds.attrs["source_spread"] == sc.source_spread()
     assert ds.source_fraction.dims == ("source", "particle")
     for name, units in (("source_temperature", "degC"), ("source_temperature_exact", "degC"),
                         ("source_temperature_error", "1"), ("source_moisture", "1"), ("source_moisture_exact", "1")):
         assert ds[name].dims == ("time", "source") and ds[name].attrs["units"] == units, name
-    share = ds.volume * ds.source_fraction
-    mean = (ds.temperature * share).sum("particle") / share.sum("particle")
-    np.testing.assert_allclose(ds.source_temperature.values, mean.transpose("time", "source").values, rtol=1e-12)
+    parts = sc.build_particles()
+    for name, initial in (("temperature", 15.0), ("moisture", 0.2)):
+        mean = sc.source_means(parts, ds[name].values - initial)
+        np.testing.assert_allclose(ds[f"source_{name}"].values - initial, mean, rtol=1e-12)
     rise, exact = ds.source_temperature - 15.0, ds.source_temperature_exact - 15.0
     np.testing.assert_allclose(ds.source_temperature_error.values, np.abs(rise - exact) / np.abs(exact), rtol=1e-9)
 
@@ -259,5 +297,5 @@ def test_the_shipped_scene_runs_to_its_stated_accuracy(tmp_path):
         ds.load()
     _check_source_variables(ds, load_scenario(SCENES / "buried.yaml"))
     assert _errors(ds)[0] <= 1e-3 and _errors(ds)[1] <= 1e-3
-    assert float(ds.source_temperature_error.max()) <= 2e-3
+    assert float(ds.source_temperature_error.max()) <= 1e-3
     assert math.isclose(float(ds.time[-1]), 30 * 86400.0)

@@ -65,8 +65,8 @@ def _source_mean(words: str, units: str, exact: bool) -> Variable:
                         comment="soilsph.images: the image sums averaged over the disk by Gauss-Legendre in r and "
                                 "the trapezoid rule in angle")
     return Variable(("time", "source"), units, f"{words} averaged over the source's disk",
-                    comment="sum_i V_i f_i u_i / sum_i V_i f_i over the particles i, V_i the particle volume and f_i "
-                            "its share of the source (source_fraction)")
+                    comment="a bicubic spline through the particles' values (continued beyond each edge by its "
+                            "mirror images) averaged over the disk by the exact means' rule")
 
 
 VARIABLES: dict[str, Variable] = {
@@ -78,7 +78,8 @@ VARIABLES: dict[str, Variable] = {
     "volume_line": Variable(("particle",), "m", "particle volume: its share of the line (length)"),
     "source": Variable(("source",), None, "source name"),
     "source_fraction": Variable(("particle",), "1", "fraction of the particle's source term that is switched on",
-                                comment="with several sources (buried), one row per source: dims (source, particle)"),
+                                comment="with several sources (buried), one row per source: dims (source, particle); "
+                                        "the buried scene's engine spreads each row once (attribute source_spread)"),
     "temperature": Variable(("time", "particle"), "degC", "soil temperature, T0 + theta", "soil_temperature"),
     "moisture": Variable(("time", "particle"), "1", "volumetric water content, initial + w"),
     "moisture_inadmissible": Variable(
@@ -151,6 +152,8 @@ ATTRIBUTES: dict[str, Attribute] = {
     # verification
     "error_region": Attribute(None, "the particles the error variables are taken over"),
     "exact_boundary_radius": Attribute("m", "where the exact solution holds the initial state (cylinder)"),
+    "source_spread": Attribute("m2", "c: the operator L is driven with each source's share of the cells, "
+                                     "spread once by L, share + c L share (buried)"),
     # sweeps
     "sweep_point": Attribute(None, "the sweep point a run belongs to, as its results folder names it"),
     "base_scenario": Attribute(None, "a gathered sweep's first run's scenario, JSON (each point changes it)"),
