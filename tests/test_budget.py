@@ -11,7 +11,7 @@ from soilsph.errors import TooLargeError
 from soilsph.scenario import load_scenario
 from soilsph.run import Engine
 
-from conftest import SCENES, cylinder, rod
+from conftest import SCENES, cylinder, rod, scene, scene_dict
 
 DAY = 86400.0
 SHIPPED = [pytest.param(load_scenario(SCENES / f"{name}.yaml"), id=name) for name in ("rod", "cylinder")]
@@ -69,6 +69,40 @@ def test_steps_and_operator_applications_match_a_run(integrator, step):
 def test_krylov_basis_within_a_factor_of_one_and_a_half(sc):
     est, ds = budget.estimate(sc), simulate(sc)
     assert 1 / 1.5 <= est.steps / ds.attrs["steps"] <= 1.5
+
+
+def buried(time=None, **changes):
+    """The shipped scene coarser (9,600 particles), to 30 days unless ``time`` says, with
+    two outputs: the daily cycle's shifted responses cost the test, not the basis."""
+    time = time or {"outputs": [10 * DAY, 30 * DAY]}
+    return scene("buried", particles={"spacing": 0.025}, time=time, **changes)
+
+
+def _phases(**changes):
+    return [dict(s, **changes) for s in scene_dict("buried")["sources"]]
+
+
+@pytest.mark.parametrize("sc", [
+    pytest.param(buried(), id="shipped-coarse"),
+    pytest.param(buried(time={"end": 3 * DAY, "outputs": [DAY, 3 * DAY]}), id="3-days"),
+    pytest.param(buried(sources=_phases(depth=1.5)), id="deeper"),
+    pytest.param(buried(sides="insulated"), id="sides-insulated"),
+    pytest.param(buried(surface="insulated", sides="insulated"), id="insulated-box"),
+    pytest.param(buried(sources=[dict(_phases()[1], depth=1.0)]), id="centred"),
+    pytest.param(buried(sources=[dict(_phases()[0], strength=1.5e-3)] + _phases()[1:]), id="two-loads"),
+])
+def test_krylov_basis_of_buried_sources_within_a_factor_of_one_and_a_half(sc):
+    """Every load's basis counted, as the run counts them (docs/estimates.md)."""
+    est, ds = budget.estimate(sc), simulate(sc)
+    assert 1 / 1.5 <= est.steps / ds.attrs["steps"] <= 1.5
+    assert est.applications == 2 * est.steps
+
+
+def test_a_centred_load_is_told_apart():
+    assert buried(sources=[dict(_phases()[1], depth=1.0)]).load_symmetric()
+    assert not buried().load_symmetric()  # 0.8 m deep in 2 m: off the middle depth
+    assert not buried(sources=[dict(_phases()[1], depth=1.0)], sides="insulated").load_symmetric()
+    assert cylinder().load_symmetric() and rod().load_symmetric()
 
 
 def test_a_huge_scenario_is_estimated_without_allocating_it():
@@ -153,3 +187,10 @@ def test_the_mirrored_rkl2_default_matches_the_integrator():
     from soilsph.engine.integrators import RKL2
 
     assert budget._RKL2_STEPS_PER_OUTPUT == RKL2.steps_per_output
+
+
+def test_the_mirrored_krylov_checks_match_the_integrator():
+    from soilsph.engine.integrators import Krylov
+
+    assert (budget._KRYLOV_FIRST_CHECK, budget._KRYLOV_CHECK_GROWTH, budget._KRYLOV_MOST) == \
+        (Krylov.first_check, Krylov.check_growth, Krylov.most)

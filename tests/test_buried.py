@@ -139,9 +139,10 @@ def test_the_estimate_counts_the_particles_images_and_loads():
     parts = engine.particles
     assert est.particles == parts.n_inner and est.held == parts.position.shape[0] - parts.n_inner
     assert est.explicit_step_limit / engine.system.explicit_step_limit() == pytest.approx(1.0, abs=0.05)
-    # an insulated box has no slowest decay rate, and no steady state for the basis to settle on
-    assert small(spacing=0.02, surface="insulated").slowest_rate(0.02) == 0.0
-    assert budget.estimate(small(spacing=0.02, surface="insulated")).steps > 0
+    # an insulated box has no steady state, but its basis settles as the held box's does
+    insulated = small(spacing=0.02, surface="insulated")
+    assert insulated.held_slowest_rate(0.02) == sc.held_slowest_rate(0.02) > 0
+    assert 0 < budget.estimate(insulated).steps < budget.estimate(insulated).particles
 
 
 # -- the engine against the exact image sums ---------------------------------------------

@@ -62,7 +62,7 @@ def test_the_cost_estimate_counts_the_particles_built(scene):
     parts = scene.build_particles()
     est = budget.estimate(scene)
     assert est.particles == pytest.approx(parts.n_inner, rel=0.05)
-    assert scene.slowest_rate(parts.spacing) > 0
+    assert scene.held_slowest_rate(parts.spacing) > 0
 
 
 def test_a_run_carries_the_scene_attributes_and_matches_its_exact_solution(scene):

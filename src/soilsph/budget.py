@@ -44,11 +44,14 @@ INDEX_BYTES = 4.0
 #: Per output time, field and domain particle: the stored field and the dataset's copy;
 #: Krylov keeps one more.
 OUTPUT_BYTES, KRYLOV_OUTPUT_BYTES = 17.0, 8.0
-#: Krylov's basis: about ``KRYLOV_GROWTH * sqrt(rho t) + 32`` vectors (rho the spectral
-#: radius, t the last output), until it settles at ``KRYLOV_SETTLED * sqrt(rho_L / slowest)``
-#: (rho_L of the Laplacian, slowest the domain's slowest decay rate); its tridiagonal's
-#: eigenvectors and their work space take ``KRYLOV_BASIS_BYTES`` per (basis vectors)^2.
-KRYLOV_GROWTH, KRYLOV_SETTLED, KRYLOV_BASIS_BYTES = 4.5, 3.2, 16.0
+#: Krylov's basis, per independent load: about ``KRYLOV_GROWTH * sqrt(rho t) + 32`` vectors
+#: (rho the spectral radius, t the last output), until it settles at
+#: ``KRYLOV_SETTLED * sqrt(rho_L / slowest)`` (rho_L of the Laplacian, slowest the domain's
+#: slowest decay rate held on every edge), or ``KRYLOV_SETTLED_SYMMETRIC`` times that for a
+#: centred load, whose basis holds only the symmetric modes; then rounded up to the size at
+#: which the integrator tests convergence.  Its tridiagonal's eigenvectors and their work
+#: space take ``KRYLOV_BASIS_BYTES`` per (basis vectors)^2.
+KRYLOV_GROWTH, KRYLOV_SETTLED, KRYLOV_SETTLED_SYMMETRIC, KRYLOV_BASIS_BYTES = 4.0, 5.0, 3.2, 16.0
 #: ``soilsph particles``: the arrangement and its dataset alone, per particle.
 PARTICLE_BYTES = 180.0
 #: TR-BDF2's LU factors hold about ``LU_FILL[0] * neighbours * n ** LU_FILL[1]`` entries
@@ -69,6 +72,7 @@ LONGEST_RUN = 86400.0
 _DEFAULT_STEP = {"euler": 0.5, "trbdf2": 50.0, "rkl2": 100.0}  # explicit limits
 _RKL2_STEPS_PER_OUTPUT = 16  # integrators.RKL2.steps_per_output, mirrored: importing it loads numba
 _RKL2_SAFETY = 0.9
+_KRYLOV_FIRST_CHECK, _KRYLOV_CHECK_GROWTH, _KRYLOV_MOST = 32, 1.25, 20000  # integrators.Krylov's
 
 
 @dataclass(frozen=True)
@@ -134,6 +138,17 @@ def _segments(outputs, step: float) -> tuple[np.ndarray, np.ndarray]:
     return counts, gaps / counts
 
 
+def _krylov_checked(vectors: float) -> float:
+    """The basis size at which Krylov first tests convergence with at least ``vectors``
+    vectors (it stops at a test, as integrators.Krylov); beyond its largest basis, as given."""
+    if not vectors <= _KRYLOV_MOST:
+        return vectors
+    check = _KRYLOV_FIRST_CHECK
+    while check < vectors:
+        check = int(check * _KRYLOV_CHECK_GROWTH) + 1
+    return float(check)
+
+
 def estimate(scenario) -> Estimate:
     """The cost of running ``scenario``, from the scenario alone (nothing of its size is
     allocated)."""
@@ -148,10 +163,12 @@ def estimate(scenario) -> Estimate:
     name = t.integrator
     if name == "krylov":
         growth = KRYLOV_GROWTH * math.sqrt(rho_l * diffusivity * t.outputs[-1]) + 32.0
-        slowest = scenario.slowest_rate(spacing)  # 0: insulated all round, no steady state
-        settled = KRYLOV_SETTLED * math.sqrt(rho_l / slowest) if slowest > 0 else math.inf
-        step, steps = None, min(growth, settled, inner)
-        applications = 2.0 * steps * scenario.independent_loads()  # two passes over each load's basis
+        factor = KRYLOV_SETTLED_SYMMETRIC if scenario.load_symmetric() else KRYLOV_SETTLED
+        settled = factor * math.sqrt(rho_l / scenario.held_slowest_rate(spacing))
+        basis = min(_krylov_checked(min(growth, settled)), inner)  # each load's
+        loads = scenario.independent_loads()
+        step, steps = None, basis * loads  # the run counts the vectors of every load's basis
+        applications = 2.0 * steps  # two passes over each basis
     else:
         step = t.step if t.step is not None else _DEFAULT_STEP[name] * limit
         with np.errstate(all="ignore"):  # an absurd spacing gives inf and nan, which are refused
@@ -174,8 +191,8 @@ def estimate(scenario) -> Estimate:
     running = total * RESIDENT_BYTES + pairs + stored * OUTPUT_BYTES
     seconds = total / SETUP_RATE + inner * (steps if name == "trbdf2" else applications) / RATE[name]
     if name == "krylov":
-        running += stored * KRYLOV_OUTPUT_BYTES + KRYLOV_BASIS_BYTES * steps * steps
-        seconds += KRYLOV_DENSE_SECONDS * steps * steps * scenario.independent_loads()
+        running += stored * KRYLOV_OUTPUT_BYTES + KRYLOV_BASIS_BYTES * basis * basis
+        seconds += KRYLOV_DENSE_SECONDS * basis * basis * loads
     if name == "trbdf2":
         factors = 2 if has_moisture and m.moisture_diffusivity != m.thermal_diffusivity else 1
         fill = LU_FILL[0] * neighbours * (inner ** LU_FILL[1] if inner < 1e200 else math.inf)

@@ -312,6 +312,10 @@ class Krylov(Integrator):
     advances_in_time = False
     tolerance = 1e-10  # relative size of the next basis coefficient at which to stop
     most = 20000
+    # Convergence is tested at first_check vectors, then each time the basis has grown by
+    # check_growth: a test decomposes T anew and evaluates every shifted output, O(k^2)
+    # each, which at every vector would make pass 1 cubic in the basis size.
+    first_check, check_growth = 32, 1.25
 
     def default_step(self):
         return np.inf  # no time step: exact in time
@@ -389,7 +393,7 @@ class Krylov(Integrator):
 
         # Pass 1: grow T until the trailing coefficients are negligible for every output.
         alphas, betas = [], []
-        check = 32
+        check = self.first_check
         for k, _, alpha, beta in lanczos(sy.operator, start):
             self.operator_applications += 1
             self._work("building the Krylov basis", k + 1, None)  # when it converges is not known ahead
@@ -402,7 +406,7 @@ class Krylov(Integrator):
             tail = max(np.abs(c[-4:]).max() / max(np.abs(c).max(), 1e-300) for c in rows)
             if tail < self.tolerance or beta == 0.0 or k + 1 >= self.most:
                 break
-            check = int(check * 1.25) + 1
+            check = int(check * self.check_growth) + 1
         n_basis = len(alphas)
         if n_basis >= self.most and tail >= self.tolerance:
             raise StabilityError(f"Krylov basis did not converge in {self.most} vectors (tail {tail:.2e})")

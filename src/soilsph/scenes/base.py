@@ -111,9 +111,19 @@ class Scene(Model):
         ``spacing``), for the cost estimate's spectral radius per spacing^-2."""
         raise NotImplementedError
 
-    def slowest_rate(self, spacing: float) -> float:
-        """The lowest eigenvalue of -Laplacian on the domain as held, 1/m^2."""
+    def held_slowest_rate(self, spacing: float) -> float:
+        """The lowest eigenvalue of -Laplacian on the domain with every edge held, 1/m^2.
+
+        Held, whatever the edges are: an insulated edge adds a few slower modes, which the
+        Krylov basis resolves in its first vectors; the rest of its length is set by the
+        spectrum above them, whose low end is the held domain's (docs/estimates.md)."""
         raise NotImplementedError
+
+    def load_symmetric(self) -> bool:
+        """Whether every load's pattern is centred: unchanged by mirroring across each of
+        the domain's axes, which are then all symmetries of the domain too; its Krylov
+        basis then holds only the symmetric modes, and is shorter."""
+        return False
 
     def independent_loads(self) -> int:
         """Source patterns whose loads change apart in time: the Krylov integrator builds
@@ -159,6 +169,9 @@ class OneSource:
 
     def domain_particles(self) -> float:
         raise NotImplementedError
+
+    def load_symmetric(self) -> bool:
+        return True  # the one source sits at the domain's centre
 
     @model_validator(mode="before")
     @classmethod

@@ -295,11 +295,27 @@ class Buried(CoupledScene):
     def patch(self, spacing, radius, depth):
         return geometry.rectangular(spacing, radius, depth, spacing, "centre")
 
-    def slowest_rate(self, spacing):
-        """Per axis, (pi / L)^2 between two held edges, (pi / 2L)^2 between a held and an
-        insulated one, and 0 between two insulated ones (no steady state)."""
+    def held_slowest_rate(self, spacing):
+        """(pi / width)^2 + (pi / depth)^2, whatever the edges (see the Scene's)."""
         d = self.domain
-        across = (math.pi / (2.0 * d.half_width)) ** 2 if self.sides == "held" else 0.0
-        kinds = {self.surface, self.sides}
-        down = {1: (math.pi / d.depth) ** 2 if "held" in kinds else 0.0, 2: (math.pi / (2.0 * d.depth)) ** 2}
-        return across + down[len(kinds)]
+        return (math.pi / (2.0 * d.half_width)) ** 2 + (math.pi / d.depth) ** 2
+
+    def load_symmetric(self):
+        """Whether each load's sources map onto sources of the same load (position, radius
+        and, for a constant one, strength) when mirrored across x = 0 and across the middle
+        depth; with the surface unlike the sides the soil has no middle-depth mirror, and a
+        load symmetric about one axis alone is not counted (its basis is little shorter)."""
+        if self.surface != self.sides:
+            return False
+        groups: dict = {}
+        for s in self.sources:
+            constant = s.schedule.is_constant  # the constant ones share one pattern, weighted by strength
+            key, weight = (None, s.schedule.strengths[0]) if constant else (s.schedule, 1.0)
+            groups.setdefault(key, set()).add((round(s.x, 9), round(s.depth, 9), s.radius, weight))
+        bottom = self.domain.depth
+        for members in groups.values():
+            across = {(round(-x, 9), d, r, q) for x, d, r, q in members}
+            down = {(x, round(bottom - d, 9), r, q) for x, d, r, q in members}
+            if across != members or down != members:
+                return False
+        return True

@@ -96,5 +96,5 @@ class Cylinder(OneSource, CoupledScene):
     def patch(self, spacing, radius, depth):
         return geometry.PLANE_ARRANGEMENTS[self.particles.arrangement](spacing, radius, depth, spacing, "centre")
 
-    def slowest_rate(self, spacing):
+    def held_slowest_rate(self, spacing):
         return (_J0_FIRST_ZERO / (self.domain.radius + 0.5 * spacing)) ** 2

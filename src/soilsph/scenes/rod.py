@@ -78,5 +78,5 @@ class Rod(OneSource, ThermalScene):
     def patch(self, spacing, radius, depth):
         return geometry.line(spacing, radius, depth, spacing, "centre")
 
-    def slowest_rate(self, spacing):
+    def held_slowest_rate(self, spacing):
         return (math.pi / (2.0 * self.domain.half_length + spacing)) ** 2
