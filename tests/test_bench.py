@@ -44,3 +44,33 @@ def test_bench_writes_a_table_and_raw_numbers(tmp_path, capsys, monkeypatch):
                for line in limits.splitlines()) == len(variants) * len(rows)
     assert "cost per particle-step (2 threads) varies by a factor" in text
     assert not raw["refused"]
+
+
+def test_buried_cycle_runs_every_integrator_and_reports_against_krylov(tmp_path, capsys):
+    import yaml
+
+    import buried_cycle  # noqa: E402  (benchmarks/, on the path above)
+
+    # The shipped scene in a smaller soil (1,600 particles at R/2), one day: what the
+    # command reports, not what it costs.
+    data = yaml.safe_load(buried_cycle.SCENE.read_text())
+    data["domain"] = {"half_width": 0.5, "depth": 1.0}
+    scene = tmp_path / "small.yaml"
+    scene.write_text(yaml.safe_dump(data))
+    out = tmp_path / "cycle.md"
+    assert buried_cycle.main([str(scene), "--days", "1", "--spacing-ratio", "2", "-o", str(out)]) == 0
+    text = out.read_text()
+    assert capsys.readouterr().out.strip() == text.strip()
+    raw = json.loads(out.with_suffix(".json").read_text())
+    assert raw["days"] == 1 and raw["spacing"] == 0.025 and raw["load_changes"] == 2
+    rows = {r["integrator"]: r for r in raw["rows"]}
+    assert list(rows) == list(buried_cycle.INTEGRATORS)
+    assert {r["particles"] for r in rows.values()} == {1600}
+    assert rows["euler"]["operator_applications"] > rows["krylov"]["operator_applications"] > 0
+    assert rows["trbdf2"]["linear_solves"] > 0
+    for r in rows.values():
+        assert f"| {r['integrator']} | {r['operator_applications']:,} |" in text
+        assert 0 < r["source_temperature_error"] < 0.05 and 0 < r["temperature_error_l2"] < 0.05
+        assert 0 < r["moisture_error_l2"] < 0.05
+    assert "| krylov | " + f"{rows['krylov']['operator_applications']:,} | 1.0x |" in text
+    assert "Explicit Euler needs" in text
