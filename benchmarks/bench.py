@@ -6,9 +6,10 @@ operator (CSR, and the stencil that the lattice takes by itself):
 
 - set-up time (arrangement; neighbour search and operator, or the stencil's table and
   rows; source shares; the spectral bound) and peak memory per particle, each size and
-  path in its own process so its peak is its own; a size whose set-up would not fit in
+  path in its own process so its peak is its own; a path whose set-up would not fit in
   this machine's memory, judged from the largest size measured before it, is refused
-  before anything is allocated;
+  before anything is allocated, and one whose set-up runs out of memory after it; a size
+  with a refused path reports the other path's set-up and is not stepped;
 - particle-steps per second of the engine's fused explicit step: CSR with float64 and
   with float32 pair weights, and the stencil, on 1 and 2 threads, and the scipy.sparse
   step a user would write; and whether 1- and 2-thread results are identical to the last
@@ -30,7 +31,7 @@ import argparse
 import json
 import math
 import multiprocessing as mp
-import os
+import queue
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -170,33 +171,56 @@ def _available_bytes() -> float:
 
 
 def measure_setup(sizes):
-    """One row per size that fits, with a set-up per path (``row["setup"][path]``); a
-    size whose set-up, at the largest measured size's bytes per particle, would not fit
-    is refused before any allocation and listed in the second return value."""
+    """One row per size that fits, with a set-up per path (``row["setup"][path]``).  A
+    path whose set-up, at the largest measured size's bytes per particle, would not fit
+    is refused before any allocation; one whose set-up process dies (out of memory) is
+    refused after it.  A size with a refused path is listed in the second return value,
+    with the set-up of any path that did fit, and is not stepped."""
     ctx = mp.get_context("spawn")
     rows, refused = [], []
     per_particle = {}
     for size in sizes:
-        need = {path: per_particle[path] * size for path in per_particle}
-        if any(b > _available_bytes() for b in need.values()):
-            refused.append({"target": int(size), "needed_bytes": need, "available_bytes": _available_bytes()})
-            print(f"  set-up refused: {int(size):,} particles need {max(need.values()) / 1e9:.1f} GB, "
-                  f"{_available_bytes() / 1e9:.1f} GB free", file=sys.stderr, flush=True)
-            continue
         row = {"target": int(size), "setup": {}}
+        why = {}
         for path in PATHS:
-            q = ctx.Queue()
-            p = ctx.Process(target=_setup, args=(int(size), path, q))
-            p.start()
-            row["setup"][path] = q.get()
-            p.join()
-            per_particle[path] = row["setup"][path]["peak_bytes_per_particle"]
+            need = per_particle.get(path, 0.0) * size
+            if need > _available_bytes():
+                why[path] = f"needs {need / 1e9:.1f} GB, {_available_bytes() / 1e9:.1f} GB free"
+                continue
+            result = _in_process(ctx, int(size), path)
+            if result is None:
+                why[path] = "its set-up ran out of memory"
+                continue
+            row["setup"][path] = result
+            per_particle[path] = result["peak_bytes_per_particle"]
+        for path, reason in why.items():
+            print(f"  set-up refused on {path}: {int(size):,} particles: {reason}", file=sys.stderr, flush=True)
+        if why:
+            refused.append({**row, "why": why})
+            continue
         row["particles"] = row["setup"]["csr"]["particles"]
         assert row["setup"]["stencil"]["particles"] == row["particles"], "both paths on the same particles"
         row["explicit_step_limit_s"] = row["setup"]["csr"]["explicit_step_limit_s"]
         rows.append(row)
         print(f"  set-up measured: {row['particles']:,} particles", file=sys.stderr, flush=True)
     return rows, refused
+
+
+def _in_process(ctx, size: int, path: str) -> dict | None:
+    """``_setup`` in a process of its own (its peak memory is its own); None if it died."""
+    q = ctx.Queue()
+    p = ctx.Process(target=_setup, args=(size, path, q))
+    p.start()
+    while True:
+        try:
+            result = q.get(timeout=1.0)
+            break
+        except queue.Empty:
+            if not p.is_alive():
+                result = None
+                break
+    p.join()
+    return result
 
 
 def _timing_cases(setup_rows):
@@ -327,18 +351,18 @@ def table(rows, bandwidths, refused=()) -> str:
          "peak memory (B/particle) |"),
         "|" + " --- |" * 10,
     ]
-    for r in rows:
-        n = r["particles"]
+    for r in rows + list(refused):
         for path in PATHS:
+            if path not in r["setup"]:
+                lines.append(f"| {r['target']:,} | {path} | refused: {r['why'][path]} |" + " |" * 7)
+                continue
             u = r["setup"][path]
+            n = u["particles"]
             lines.append(
                 f"| {n:,} | {path} | {u['neighbour_entries'] / n:.1f} | {u['setup_arrangement_s']:.2f} | "
                 f"{u['setup_neighbours_s']:.2f} | {u['setup_operator_s']:.2f} | {u['setup_source_s']:.2f} | "
                 f"{u['spectral_bound_s']:.2f} | {u['setup_s'] + u['spectral_bound_s']:.2f} | "
                 f"{u['peak_bytes_per_particle']:.0f} |")
-    for x in refused:
-        lines.append(f"| {x['target']:,} | refused | | | | | | | | needs {max(x['needed_bytes'].values()) / 1e9:.1f} GB, "
-                     f"{x['available_bytes'] / 1e9:.1f} GB free |")
     lines += [
         "",
         "## Speed of one explicit step",
