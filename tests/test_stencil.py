@@ -164,4 +164,4 @@ def test_both_paths_write_the_same_dataset():
         change = csr[name].values - csr[name].values[0, 0]
         assert np.max(np.abs(stencil[name].values - csr[name].values)) <= TOLERANCE * np.max(np.abs(change))
     # CSR also stores the pairs at exactly the support radius, whose weight is zero.
-    assert 0 < stencil.attrs["neighbour_entries"] == csr.attrs["neighbour_entries"]
+    assert 0 < stencil.attrs["neighbour_entries"] <= csr.attrs["neighbour_entries"]

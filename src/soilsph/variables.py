@@ -139,8 +139,9 @@ ATTRIBUTES: dict[str, Attribute] = {
     "spacing_used": Attribute("m", "the particle spacing the arrangement used (annular rounds it)"),
     "particles": Attribute("1", "number of domain particles"),
     "held_particles": Attribute("1", "particles beyond the domain (held at the initial state, or mirror images)"),
-    "neighbour_entries": Attribute("1", "non-zero entries of the SPH operator off its diagonal (neighbour pairs, "
-                                        "both ways)"),
+    "neighbour_entries": Attribute("1", "entries of the SPH operator off its diagonal (neighbour pairs, both ways): "
+                                        "those CSR stores, zero weights at the kernel's reach included; the "
+                                        "stencil's non-zero ones"),
     # the run's cost
     "steps": Attribute("1", "time steps (Krylov: basis vectors)"),
     "operator_applications": Attribute("1", "passes of the SPH operator: an Euler step or an RKL2 stage (both "

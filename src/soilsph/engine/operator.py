@@ -192,11 +192,6 @@ def assemble(particles: Particles, kernel: str, smoothing_ratio: float, correcte
         partner[beyond] = carrier[j[beyond] - n]
         held = partner < 0
         c = c * np.where(held, factor[i], 0.5 * (factor[i] + factor[np.where(held, i, partner)]))
-    # A pair at exactly the kernel's reach (on a lattice, whole rings of them) has weight
-    # 0: stored, it would cost every step a load and a multiply for nothing.
-    keep = c != 0.0
-    if not np.all(keep):
-        i, j, c = i[keep], j[keep], c[keep]
     indptr, indices, weights, diagonal = csr_from_pairs(particles.n_inner, i, j, c, vol, carrier, sign)
     return Operator(indptr=indptr, indices=indices, weights=weights, diagonal=diagonal,
                     volume=vol[: particles.n_inner].copy()).stored_as(precision)

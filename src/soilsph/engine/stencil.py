@@ -135,9 +135,9 @@ class Stencil(LinearOperator):
 
     @cached_property
     def nnz(self) -> int:
-        """The entries the same operator stores off its diagonal in CSR (its non-zero
-        neighbour pairs, both ways, a particle and its image folded into one), so that the
-        dataset's ``neighbour_entries`` and the thread choice do not depend on the path."""
+        """The operator's non-zero entries off its diagonal (neighbour pairs, both ways, a
+        particle and its image folded into one).  CSR on the same lattice stores more: it
+        also keeps the pairs at exactly the kernel's reach, whose weight is 0."""
         return int(loops.stencil_entries(self.loop_args, self.direct))
 
     def particle_diagonal(self) -> np.ndarray:
