@@ -274,14 +274,20 @@ def _segment(op, r, kind, k, n):
 
 
 @nb.njit(inline="always")
+def _stored_segment(op, r, k):
+    """``_segment`` of offset k of row r, as ``stencil_segments`` stored it."""
+    seg = op[12]
+    return (op[11][r, k], seg[r, k, 0], seg[r, k, 1], seg[r, k, 2], seg[r, k, 3], seg[r, k, 4],
+            seg[r, k, 5])
+
+
+@nb.njit(inline="always")
 def _outside(op, r, k, n, lo, hi, field, out):
     """Offset k's terms outside the common run [lo, hi) of its group, from the row's
     segments (``stencil_segments``)."""
     c = op[11][r, k]
     if c != 0.0:
-        seg = op[12]
-        base, a, b, first, length, shift = (seg[r, k, 0], seg[r, k, 1], seg[r, k, 2], seg[r, k, 3], seg[r, k, 4],
-                                            seg[r, k, 5])
+        _, base, a, b, first, length, shift = _stored_segment(op, r, k)
         start = np.int64(op[0][r])
         end = min(b, lo)
         if a < end:
@@ -477,9 +483,9 @@ def _row_dot(x, y, first, n):
 
 
 @nb.njit(inline="always")
-def _source(op, r, kind, k, t):
+def _source(op, r, k, t):
     """(particle, coefficient) that offset k of column t of row r reads; particle -1: held."""
-    c, base, a, b, first, length, shift = _segment(op, r, kind, k, np.int64(op[1][r]))
+    c, base, a, b, first, length, shift = _stored_segment(op, r, k)
     if c == 0.0:
         return np.int64(-1), 0.0
     if t < a:
@@ -506,11 +512,10 @@ def stencil_triplets(op):
     val = np.empty(size)
     m = 0
     for r in range(rows_total):
-        kind = op[3][r]
         start = np.int64(op[0][r])
         for t in range(np.int64(op[1][r])):
             for k in range(count):
-                j, c = _source(op, r, kind, k, t)
+                j, c = _source(op, r, k, t)
                 if j >= 0:
                     row[m], col[m], val[m] = start + t, j, c
                     m += 1
@@ -537,7 +542,7 @@ def stencil_entries(op, direct):
         lo, hi, reading = np.int64(0), n, 0
         all_direct = True
         for k in range(count):
-            c, _, a, b, _, _, _ = _segment(op, r, kind, k, n)
+            c, _, a, b, _, _, _ = _stored_segment(op, r, k)
             if c != 0.0:
                 reading += 1
                 lo, hi = max(lo, a), min(hi, b)
@@ -551,7 +556,7 @@ def stencil_entries(op, direct):
                 continue
             found = 0
             for k in range(count):
-                j, _ = _source(op, r, kind, k, t)
+                j, _ = _source(op, r, k, t)
                 if j < 0 or j == start + t:
                     continue
                 new = True

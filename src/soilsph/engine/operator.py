@@ -32,7 +32,7 @@ class LinearOperator:
     """What the system and the integrators ask of L, whichever way it is applied."""
 
     size: int
-    nnz: int  # entries off the diagonal in CSR form: the dataset's ``neighbour_entries``
+    nnz: int  # entries off the diagonal (see each path's): the dataset's ``neighbour_entries``
     volume: np.ndarray  # float64 (size,), the rows' particle volumes, m^dim
 
     def apply(self, field: np.ndarray, out: np.ndarray) -> None:

@@ -109,10 +109,8 @@ class Stencil(LinearOperator):
     lattice: Lattice
     weights: Table
     cell: float  # every particle's volume, m^2
-    source_row: np.ndarray  # int64 (rows, row offsets)
-    source_sign: np.ndarray  # float64 (rows, row offsets)
-    direct: np.ndarray  # bool (rows, row offsets)
-    loop_args: tuple  # what the loops read (``_loop_args``)
+    direct: np.ndarray  # bool (rows, row offsets): the row read is the lattice row itself, not an image
+    loop_args: tuple  # what the loops read (``_loop_args``), each row's source rows and signs among it
 
     @property
     def size(self) -> int:
@@ -194,5 +192,5 @@ def build(particles: Particles, kernel: str, smoothing_ratio: float, corrected: 
             return None
     most = int(np.abs(tab.dy).max())
     rows, sign, direct = _source_rows(lattice, np.arange(-most, most + 1))
-    return Stencil(lattice=lattice, weights=tab, cell=cell, source_row=rows, source_sign=sign, direct=direct,
+    return Stencil(lattice=lattice, weights=tab, cell=cell, direct=direct,
                    loop_args=_loop_args(lattice, tab, rows, sign))

@@ -12,8 +12,8 @@ import inspect
 import json
 from dataclasses import dataclass
 from functools import partial
-from typing import Callable
 from pathlib import Path
+from typing import Callable
 
 import matplotlib
 import matplotlib.colors
