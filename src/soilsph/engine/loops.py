@@ -220,14 +220,20 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 #     column of 4/5 that holds its row; 8 weight (kinds x offsets): V_j c_ij;
 #   9 diagonal (kinds): -sum of the weights; 10 edge (2): the sign of the images beyond
 #     a row's first and last columns, 0 where beyond is held;
-#   11-13 (``stencil_segments``): each row's segment of each offset, and each group's
-#     common run, which depend on the lattice alone.
+#   11-12 (``stencil_segments``): each row's segment of each offset, which depends on
+#     the lattice alone;
+#   13-16 (``stencil._fast_rows``, ``stencil._classes``): each row's fast run and its row
+#     pairs' rows, each kind's weights by column class and row pair and its classes' taps;
+#   17 chunk bounds (int64, chunks + 1): the rows each parallel task takes; 18 scratch
+#     (chunks x classes * longest row): each task's G.
 #
-# A row's sum runs over the offsets in groups of eight (then four) sharing one pass over
-# the columns that all of them read inside their source rows: the row being summed is
-# loaded and stored once per group instead of once per offset, whose loads and stores
-# would otherwise limit it.  What lies outside that common run (the ends of shorter
-# rows, the images past a row's ends) follows offset by offset.
+# Where every row the stencil reads is a lattice row holding the columns it needs (all but
+# the rows and columns next to an edge), a row is summed by symmetry (``stencil._classes``):
+# first each column class's G from the sums of row pairs, then each particle's handful of
+# taps into G.  That is a third of the arithmetic of one product per offset, which, not
+# memory, limits the step while the fields are in cache.  Both passes take three classes
+# and three row pairs at a time so that their terms stay in registers.  The rest of the
+# row (its ends, and whole rows beside an edge) follows offset by offset, images included.
 #
 # The row's code is inlined into each parallel loop (called, it costs each row a copy of
 # the stencil tuple and its reference counts, which both threads contend for); so it
@@ -239,19 +245,6 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 def _axpy(out, o, field, p, c, m):
     for t in range(m):
         out[o + t] += c * field[p + t]
-
-
-@nb.njit(inline="always")
-def _axpy4(out, o, field, p0, p1, p2, p3, c0, c1, c2, c3, m):
-    for t in range(m):
-        out[o + t] += (c0 * field[p0 + t] + c1 * field[p1 + t]) + (c2 * field[p2 + t] + c3 * field[p3 + t])
-
-
-@nb.njit(inline="always")
-def _axpy8(out, o, field, p0, p1, p2, p3, p4, p5, p6, p7, c0, c1, c2, c3, c4, c5, c6, c7, m):
-    for t in range(m):
-        out[o + t] += (((c0 * field[p0 + t] + c1 * field[p1 + t]) + (c2 * field[p2 + t] + c3 * field[p3 + t]))
-                       + ((c4 * field[p4 + t] + c5 * field[p5 + t]) + (c6 * field[p6 + t] + c7 * field[p7 + t])))
 
 
 @nb.njit(inline="always")
@@ -305,59 +298,109 @@ def _outside(op, r, k, n, lo, hi, field, out):
 
 
 @nb.njit(inline="always")
-def _stencil_row(op, r, field, out):
-    """out = L field on lattice row r.  Every offset's segment and every group's common
-    run were worked out at set-up (``stencil_segments``): the row only loads them, which
-    keeps this body, inlined into every loop that applies the stencil, small."""
+def _sums(op, r, kind, field, g, width, low, m, jb, eb):
+    """G_j (=, or += after the first block of pairs) sum_e W_je (f(row + e) + f(row - e))
+    for classes jb .. jb + 2 and row pairs eb .. eb + 2, over m columns from ``low``."""
+    base, w = op[14], op[15]
+    p0, q0 = np.uint64(base[r, eb, 0] + low), np.uint64(base[r, eb, 1] + low)
+    p1, q1 = np.uint64(base[r, eb + 1, 0] + low), np.uint64(base[r, eb + 1, 1] + low)
+    p2, q2 = np.uint64(base[r, eb + 2, 0] + low), np.uint64(base[r, eb + 2, 1] + low)
+    g0, g1, g2 = np.uint64(jb * width + low), np.uint64((jb + 1) * width + low), np.uint64((jb + 2) * width + low)
+    w00, w01, w02 = w[kind, jb, eb], w[kind, jb, eb + 1], w[kind, jb, eb + 2]
+    w10, w11, w12 = w[kind, jb + 1, eb], w[kind, jb + 1, eb + 1], w[kind, jb + 1, eb + 2]
+    w20, w21, w22 = w[kind, jb + 2, eb], w[kind, jb + 2, eb + 1], w[kind, jb + 2, eb + 2]
+    if eb == 0:
+        for t in range(m):
+            v0, v1, v2 = field[p0 + t] + field[q0 + t], field[p1 + t] + field[q1 + t], field[p2 + t] + field[q2 + t]
+            g[g0 + t] = (w00 * v0 + w01 * v1) + w02 * v2
+            g[g1 + t] = (w10 * v0 + w11 * v1) + w12 * v2
+            g[g2 + t] = (w20 * v0 + w21 * v1) + w22 * v2
+    else:
+        for t in range(m):
+            v0, v1, v2 = field[p0 + t] + field[q0 + t], field[p1 + t] + field[q1 + t], field[p2 + t] + field[q2 + t]
+            g[g0 + t] += (w00 * v0 + w01 * v1) + w02 * v2
+            g[g1 + t] += (w10 * v0 + w11 * v1) + w12 * v2
+            g[g2 + t] += (w20 * v0 + w21 * v1) + w22 * v2
+
+
+@nb.njit(inline="always")
+def _taps(op, r, kind, out, g, width, lo, m, jb):
+    """out (=, or += after the first block) sum_c G_c(x + a_c) + G_c(x + b_c) for classes
+    jb .. jb + 2, over m columns from ``lo``."""
+    taps = op[16]
+    o = op[0][r] + np.uint64(lo)
+    a0, b0 = np.uint64(jb * width + taps[kind, jb, 0] + lo), np.uint64(jb * width + taps[kind, jb, 1] + lo)
+    a1 = np.uint64((jb + 1) * width + taps[kind, jb + 1, 0] + lo)
+    b1 = np.uint64((jb + 1) * width + taps[kind, jb + 1, 1] + lo)
+    a2 = np.uint64((jb + 2) * width + taps[kind, jb + 2, 0] + lo)
+    b2 = np.uint64((jb + 2) * width + taps[kind, jb + 2, 1] + lo)
+    if jb == 0:
+        for t in range(m):
+            out[o + t] = ((g[a0 + t] + g[b0 + t]) + (g[a1 + t] + g[b1 + t])) + (g[a2 + t] + g[b2 + t])
+    else:
+        for t in range(m):
+            out[o + t] += ((g[a0 + t] + g[b0 + t]) + (g[a1 + t] + g[b1 + t])) + (g[a2 + t] + g[b2 + t])
+
+
+@nb.njit(inline="always")
+def _row_edges(op, r, field, out):
+    """out = L field on lattice row r outside its fast run, offset by offset."""
     kind = op[3][r]
     start = op[0][r]
-    n = np.int64(op[1][r])
+    lo, hi = op[13][r, 0], op[13][r, 1]
     d = op[9][kind]
-    for t in range(op[1][r]):
+    for t in range(np.uint64(lo)):
         out[start + t] = d * field[start + t]
-    c, p, runs = op[11], op[12], op[13]
-    count = c.shape[1]
-    k, g = 0, 0
-    while k + 8 <= count:
-        lo, hi = runs[r, g, 0], runs[r, g, 1]
-        if lo < hi:
-            _axpy8(out, start + np.uint64(lo), field, np.uint64(p[r, k, 0] + lo), np.uint64(p[r, k + 1, 0] + lo),
-                   np.uint64(p[r, k + 2, 0] + lo), np.uint64(p[r, k + 3, 0] + lo), np.uint64(p[r, k + 4, 0] + lo),
-                   np.uint64(p[r, k + 5, 0] + lo), np.uint64(p[r, k + 6, 0] + lo), np.uint64(p[r, k + 7, 0] + lo),
-                   c[r, k], c[r, k + 1], c[r, k + 2], c[r, k + 3], c[r, k + 4], c[r, k + 5], c[r, k + 6], c[r, k + 7],
-                   np.uint64(hi - lo))
-        for j in range(8):
-            _outside(op, r, k + j, n, lo, hi, field, out)
-        k += 8
-        g += 1
-    if k + 4 <= count:
-        lo, hi = runs[r, g, 0], runs[r, g, 1]
-        if lo < hi:
-            _axpy4(out, start + np.uint64(lo), field, np.uint64(p[r, k, 0] + lo), np.uint64(p[r, k + 1, 0] + lo),
-                   np.uint64(p[r, k + 2, 0] + lo), np.uint64(p[r, k + 3, 0] + lo), c[r, k], c[r, k + 1], c[r, k + 2],
-                   c[r, k + 3], np.uint64(hi - lo))
-        for j in range(4):
-            _outside(op, r, k + j, n, lo, hi, field, out)
-        k += 4
-    while k < count:
-        _outside(op, r, k, n, n, n, field, out)
-        k += 1
+    for t in range(np.uint64(hi), op[1][r]):
+        out[start + t] = d * field[start + t]
+    n = np.int64(op[1][r])
+    for k in range(op[11].shape[1]):
+        _outside(op, r, k, n, lo, hi, field, out)
+
+
+@nb.njit(inline="always")
+def _row_fast(op, r, field, out, g, tile):
+    """out = L field on the columns of lattice row r's fast run that lie in lattice
+    columns [tile, tile + TILE), by symmetry (``_sums``, ``_taps``), ``g`` the task's
+    scratch; returns those columns (first, end) within the row."""
+    x0 = op[2][r]
+    lo, hi = max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + TILE - x0)
+    if lo < hi:
+        kind = op[3][r]
+        classes, pairs = op[15].shape[1], op[15].shape[2]
+        width = g.size // classes
+        low = lo + (op[13][r, 2] - op[13][r, 0])
+        span = np.uint64(hi + (op[13][r, 3] - op[13][r, 1]) - low)
+        for jb in range(0, classes, 3):
+            for eb in range(0, pairs, 3):
+                _sums(op, r, kind, field, g, width, low, span, jb, eb)
+        for jb in range(0, classes, 3):
+            _taps(op, r, kind, out, g, width, lo, np.uint64(hi - lo), jb)
+    return lo, max(lo, hi)
+
+
+#: The fast run goes through a band of rows this many lattice columns at a time: the
+#: stencil's rows of both fields and the scratch then stay in the first-level cache
+#: while the band's next row reads them again (docs/measurements.md).
+TILE = 512
+
+
+@nb.njit(inline="always")
+def _tiles(op, c):
+    """The first lattice column of chunk c's first tile, and of the one past its last."""
+    return op[19][c, 0], op[19][c, 1]
 
 
 @nb.njit(cache=True)
 def stencil_segments(op):
     """Each row's segment of each offset (``_segment``: its coefficient, and the index of
     column 0's source, first and end column inside the source row, that row's first
-    particle, its length and the column shift), and each group's common run (the
-    columns every offset of a group of eight, then four, reads inside its source row;
-    (n, n) where they share none).  They depend on the lattice alone, so the loops that
-    apply the stencil read them instead of working them out every step."""
+    particle, its length and the column shift).  They depend on the lattice alone, so
+    the loops that apply the stencil read them instead of working them out every step."""
     rows_total = op[0].size
     count = op[8].shape[1]
-    groups = count // 8 + (1 if count % 8 >= 4 else 0)
     coefficient = np.zeros((rows_total, count))
     segment = np.zeros((rows_total, count, 6), dtype=np.int64)
-    runs = np.zeros((rows_total, max(groups, 1), 2), dtype=np.int64)
     for r in range(rows_total):
         kind = op[3][r]
         n = np.int64(op[1][r])
@@ -366,64 +409,86 @@ def stencil_segments(op):
             coefficient[r, k] = c
             segment[r, k, 0], segment[r, k, 1], segment[r, k, 2] = base, a, b
             segment[r, k, 3], segment[r, k, 4], segment[r, k, 5] = first, length, shift
-        k, g = 0, 0
-        while k + 4 <= count:
-            size = 8 if k + 8 <= count else 4
-            lo, hi = np.int64(0), n
-            for j in range(k, k + size):
-                lo, hi = max(lo, segment[r, j, 1]), min(hi, segment[r, j, 2])
-            if lo >= hi:
-                lo, hi = n, n
-            runs[r, g, 0], runs[r, g, 1] = lo, hi
-            k += size
-            g += 1
-    return coefficient, segment, runs
+    return coefficient, segment
 
 
 # -- the stencil's loops ------------------------------------------------------------------
 #
-# The same steps on a stencil (``stencil.Stencil``): each parallel loop runs over lattice
-# rows, and a row is summed in an order fixed by the stencil alone.  Heat alone passes
-# empty moisture arrays.
+# The same steps on a stencil (``stencil.Stencil``): each parallel loop runs over chunks
+# of lattice rows, each with its own scratch, and a row is summed in an order fixed by
+# the stencil alone, whatever chunk it falls in.  Heat alone passes empty moisture arrays.
 
 
 @nb.njit(parallel=True, cache=True)
 def stencil_apply(op, field, out):
     """out = L field."""
-    for r in nb.prange(op[0].size):
-        _stencil_row(op, r, field, out)
+    for c in nb.prange(op[17].size - 1):
+        _stencil_chunk(op, c, field, out)
 
 
 @nb.njit(inline="always")
-def _stencil_euler_row(op, r, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
-    """One explicit Euler step of row r: L lands in the outputs, which the update then
-    overwrites in place.  The fields take turns through one copy of the row's code."""
-    for f in range(1 if w.size == 0 else 2):
-        field, out = (theta, out_theta) if f == 0 else (w, out_w)
-        _stencil_row(op, r, field, out)
-    first = op[0][r]
+def _stencil_chunk(op, c, field, out):
+    """out = L field on chunk c's rows: their edges, then their fast runs tile by tile."""
+    rows = range(op[17][c], op[17][c + 1])
+    for r in rows:
+        _row_edges(op, r, field, out)
+    first, end = _tiles(op, c)
+    for tile in range(first, end, TILE):
+        for r in rows:
+            _row_fast(op, r, field, out, op[18][c], tile)
+
+
+@nb.njit(inline="always")
+def _update(op, r, first, end, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
+    """The explicit Euler update of columns [first, end) of row r, whose L the outputs
+    hold, in place."""
+    start = op[0][r]
     if w.size == 0:
-        for t in range(op[1][r]):
-            i = first + t
+        for t in range(np.uint64(first), np.uint64(end)):
+            i = start + t
             out_theta[i] = theta[i] + dt * (lam * out_theta[i] + source[i])
     else:
-        for t in range(op[1][r]):
-            i = first + t
+        for t in range(np.uint64(first), np.uint64(end)):
+            i = start + t
             lt, lw = out_theta[i], out_w[i]
             out_theta[i] = theta[i] + dt * (lam * lt + source[i])
             out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
+
+
+@nb.njit(inline="always")
+def _euler_chunk(op, c, g, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
+    """One explicit Euler step of chunk c's rows: L lands in the outputs, which the update
+    then overwrites in place, tile by tile while they are in cache.  The fields take
+    turns through one copy of each part of the row's code."""
+    fields = 1 if w.size == 0 else 2
+    rows = range(op[17][c], op[17][c + 1])
+    for r in rows:
+        for f in range(fields):
+            field, out = (theta, out_theta) if f == 0 else (w, out_w)
+            _row_edges(op, r, field, out)
+    first, end = _tiles(op, c)
+    for tile in range(first, end, TILE):
+        for r in rows:
+            lo, hi = 0, 0
+            for f in range(fields):
+                field, out = (theta, out_theta) if f == 0 else (w, out_w)
+                lo, hi = _row_fast(op, r, field, out, g, tile)
+            _update(op, r, lo, hi, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w)
+    for r in rows:
+        _update(op, r, 0, op[13][r, 0], lam, d_w, d_t, source, dt, theta, w, out_theta, out_w)
+        _update(op, r, op[13][r, 1], op[1][r], lam, d_w, d_t, source, dt, theta, w, out_theta, out_w)
 
 
 @nb.njit(parallel=True, cache=True)
 def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, work_w):
     """n_steps explicit Euler steps of the paper's (9)-(10) in place, as ``euler_coupled``
     (heat alone: w and work_w empty); the buffers swap roles each step."""
-    rows = op[0].size
+    bounds = op[17]
     for half in range(n_steps):
         a_theta, a_w, b_theta, b_w = (theta, w, work_theta, work_w) if half % 2 == 0 else \
             (work_theta, work_w, theta, w)
-        for r in nb.prange(rows):  # one loop, not one per parity: each is a copy of the row's code
-            _stencil_euler_row(op, r, lam, d_w, d_t, source, dt, a_theta, a_w, b_theta, b_w)
+        for c in nb.prange(bounds.size - 1):  # one loop, not one per parity: each is a copy of the row's code
+            _euler_chunk(op, c, op[18][c], lam, d_w, d_t, source, dt, a_theta, a_w, b_theta, b_w)
     if n_steps % 2 == 1:
         theta[:] = work_theta
         w[:] = work_w
@@ -437,11 +502,12 @@ def stencil_lanczos_step(op, v, v_prev, beta, u):
     which saves two passes over the fields (a quarter of the spectral bound's set-up
     time) and still fixes every sum's order by the rows alone.
     """
-    rows = op[0].size
+    rows, bounds = op[0].size, op[17]
     partial = np.empty(rows)
-    for r in nb.prange(rows):
-        _stencil_row(op, r, v, u)
-        partial[r] = _row_update_dot(op, r, u, beta, v_prev, v)
+    for c in nb.prange(bounds.size - 1):
+        _stencil_chunk(op, c, v, u)
+        for r in range(bounds[c], bounds[c + 1]):
+            partial[r] = _row_update_dot(op, r, u, beta, v_prev, v)
     alpha = _in_order(partial)
     for r in nb.prange(rows):
         partial[r] = _row_update_dot(op, r, u, alpha, v, u)

@@ -3,7 +3,9 @@
 On the rectangular and staggered lattices every domain particle sees its neighbours at
 the same offsets with the same weights, so L is one small table of (offset, weight)
 per kind of row, applied row by row to the fields as the geometry stores them
-(``geometry.Lattice``).  What lies beyond the domain is padding: held particles read as
+(``geometry.Lattice``); away from the edges, by the table's symmetry (``_classes``), a
+third of the arithmetic of one product per offset.  What lies beyond the domain is
+padding: held particles read as
 zero (their value in the engine's variables), mirror images as their carrier's value
 times their edge's sign.  Both enter the diagonal exactly as in ``operator.assemble``, so
 the two paths are the same operator to round-off.
@@ -19,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
+import numba as nb
 import numpy as np
 import scipy.sparse as sp
 
@@ -161,9 +164,88 @@ class Stencil(LinearOperator):
         return self
 
 
-def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np.ndarray) -> tuple:
-    """The stencil as the loops read it: the lattice's rows, the table, and each row's
-    segments (``loops.stencil_segments``), worked out here, with the rest of the set-up."""
+#: The fast kernel takes row pairs and column classes three at a time (``loops._sums``).
+BLOCK = 3
+
+
+def _classes(tab: Table, staggered: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The table regrouped for ``loops._sums`` and ``loops._taps``: every weight is shared by
+    the offsets (dx, dy) and (dx, -dy), and by (dx, dy) and its partner across the particle
+    (-dx on a square row, -dx -+ 1 on a staggered row half a column off), so
+
+        L f(x) = sum_c [G_c(x + a_c) + G_c(x + b_c)],  G_c = sum_e W_ce (f(row + e) + f(row - e))
+
+    over column classes c = {a_c, b_c} and row pairs e = 0 .. most.  The pair e = 0 is the
+    row taken twice and a class with a_c = b_c is read twice, so their weights are halved
+    (exactly: a power of two); the diagonal is the centre class's.  Returns each kind's
+    taps (kinds, classes, 2) and weights W (kinds, classes, pairs), zero-padded to whole
+    blocks."""
+    most = int(np.abs(tab.dy).max())
+    per_kind = []
+    for kind in range(tab.dx.shape[0]):
+        at = {(int(x), int(y)): float(c) for x, y, c in zip(tab.dx[kind], tab.dy[kind], tab.weight[kind])}
+        shares: dict[tuple[int, int], dict[int, float]] = {(0, 0): {0: tab.diagonal[kind] / 4}}
+        for (x, y), c in at.items():
+            if y < 0:
+                continue
+            partner = -x - ((kind + y) % 2 - kind if staggered else 0)
+            if at.get((x, -y)) != c or at.get((partner, y)) != c:
+                raise AssertionError("a lattice's weights are symmetric across its rows and columns")
+            key = (min(x, partner), max(x, partner))
+            shares.setdefault(key, {})[y] = c * (0.5 if y == 0 else 1.0) * (0.5 if key[0] == key[1] else 1.0)
+        per_kind.append(sorted(shares.items(), key=lambda item: (item[0][1] - item[0][0], item[0])))
+    classes = -(-max(len(k) for k in per_kind) // BLOCK) * BLOCK
+    pairs = -(-(most + 1) // BLOCK) * BLOCK
+    taps = np.zeros((len(per_kind), classes, 2), dtype=np.int64)
+    weights = np.zeros((len(per_kind), classes, pairs))
+    for kind, items in enumerate(per_kind):
+        for j, (key, by_pair) in enumerate(items):
+            taps[kind, j] = key
+            for e, c in by_pair.items():
+                weights[kind, j, e] = c
+    return taps, weights
+
+
+def _fast_rows(lat: Lattice, start: np.ndarray, source_row: np.ndarray, source_sign: np.ndarray,
+               direct: np.ndarray, taps: np.ndarray, pairs: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each row's run (rows, 4): the columns [lo, hi) the fast kernel computes and the
+    columns [lo + min a, hi + max b) of G it reads, where every row pair's rows are lattice
+    rows (no images, none held) holding those columns; (0, 0, 0, 0) where none.  And each
+    row pair's two rows as the index of the particle in column 0's place (rows, pairs, 2);
+    the pairs beyond the stencil read the row itself, with weight 0."""
+    most = (source_row.shape[1] - 1) // 2
+    length, x0 = lat.row_length.astype(np.int64), lat.row_x0.astype(np.int64)
+    low, high = np.zeros_like(length), length.copy()
+    usable = np.ones(length.size, dtype=bool)
+    own = start.astype(np.int64)
+    base = np.repeat(own[:, None, None], pairs, axis=1).repeat(2, axis=2)
+    for e in range(1, most + 1):
+        for side, g in enumerate((most + e, most - e)):
+            r2 = source_row[:, g]
+            usable &= (r2 >= 0) & (source_sign[:, g] == 1.0) & direct[:, g]
+            r2 = np.where(r2 >= 0, r2, np.arange(length.size))
+            low = np.maximum(low, x0[r2] - x0)
+            high = np.minimum(high, x0[r2] + length[r2] - x0)
+            base[:, e, side] = own[r2] + x0 - x0[r2]
+    lo, hi = low - taps[..., 0].min(), high - taps[..., 1].max()
+    usable &= hi > lo
+    run = np.where(usable[:, None], np.stack([lo, hi, low, high], axis=1), 0)
+    return run.astype(np.int64), base
+
+
+def _chunks(start: np.ndarray, size: int) -> np.ndarray:
+    """Rows split into one contiguous chunk per thread numba may start, of about equal
+    particles: each chunk owns one scratch buffer, so a step allocates nothing."""
+    count = max(1, nb.config.NUMBA_NUM_THREADS)
+    return np.searchsorted(start, np.linspace(0, size, count + 1)[:-1]).astype(np.int64).tolist() + [start.size]
+
+
+def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np.ndarray,
+               direct: np.ndarray) -> tuple:
+    """The stencil as the loops read it: the lattice's rows, the table, each row's segments
+    (``loops.stencil_segments``), the fast kernel's classes and runs (``_classes``,
+    ``_fast_rows``), the chunks of rows and their scratch, worked out here, with the rest
+    of the set-up."""
     start = np.concatenate([[0], np.cumsum(lat.row_length)[:-1]]).astype(np.uint64)
     kind = lat.row_y % 2 if lat.staggered else np.zeros_like(lat.row_y)
     most = (source_row.shape[1] - 1) // 2
@@ -171,7 +253,25 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
     rows = (start, lat.row_length.astype(np.uint64), lat.row_x0.astype(np.int64), kind.astype(np.int64),
             source_row, source_sign, tab.dx.astype(np.int64), (tab.dy + most).astype(np.int64),
             tab.weight, tab.diagonal, edge)
-    return rows + loops.stencil_segments(rows)
+    taps, weights = _classes(tab, lat.staggered)
+    run, base = _fast_rows(lat, start, source_row, source_sign, direct, taps, weights.shape[2])
+    bounds = np.array(_chunks(start, int(lat.row_length.sum())), dtype=np.int64)
+    scratch = np.zeros((bounds.size - 1, taps.shape[1] * int(lat.row_length.max())))
+    return rows + loops.stencil_segments(rows) + (run, base, weights, taps, bounds, scratch,
+                                                  _columns(lat, run, bounds))
+
+
+def _columns(lat: Lattice, run: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """Each chunk's lattice columns (chunks, 2) that its rows' fast runs span, which its
+    tiles cover; (0, 0) where it has none."""
+    out = np.zeros((bounds.size - 1, 2), dtype=np.int64)
+    for c in range(bounds.size - 1):
+        rows = slice(bounds[c], bounds[c + 1])
+        fast = run[rows, 0] < run[rows, 1]
+        if fast.any():
+            x0 = lat.row_x0[rows][fast]
+            out[c] = (x0 + run[rows, 0][fast]).min(), (x0 + run[rows, 1][fast]).max()
+    return out
 
 
 def build(particles: Particles, kernel: str, smoothing_ratio: float, corrected: bool = False) -> Stencil | None:
@@ -193,4 +293,4 @@ def build(particles: Particles, kernel: str, smoothing_ratio: float, corrected: 
     most = int(np.abs(tab.dy).max())
     rows, sign, direct = _source_rows(lattice, np.arange(-most, most + 1))
     return Stencil(lattice=lattice, weights=tab, cell=cell, direct=direct,
-                   loop_args=_loop_args(lattice, tab, rows, sign))
+                   loop_args=_loop_args(lattice, tab, rows, sign, direct))
