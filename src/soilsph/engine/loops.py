@@ -225,26 +225,22 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 #   13-16 (``stencil._fast_rows``, ``stencil._classes``): each row's fast run and its row
 #     pairs' rows, each kind's weights by column class and row pair and its classes' taps;
 #   17 chunk bounds (int64, chunks + 1): the rows each parallel task takes; 18 scratch
-#     (chunks x classes * longest row): each task's G.
+#     (chunks x classes * longest row): each task's G; 19 each chunk's lattice columns;
+#   20-24 (``stencil_edges``): the particles outside the fast runs and their terms.
 #
 # Where every row the stencil reads is a lattice row holding the columns it needs (all but
 # the rows and columns next to an edge), a row is summed by symmetry (``stencil._classes``):
 # first each column class's G from the sums of row pairs, then each particle's handful of
 # taps into G.  That is a third of the arithmetic of one product per offset, which, not
 # memory, limits the step while the fields are in cache.  Both passes take three classes
-# and three row pairs at a time so that their terms stay in registers.  The rest of the
-# row (its ends, and whole rows beside an edge) follows offset by offset, images included.
+# and three row pairs at a time so that their terms stay in registers.  The rest (a row's
+# ends, and whole rows beside an edge, a percent of a large lattice) reads each particle's
+# terms as listed at set-up, images included, which costs less than walking the offsets.
 #
 # The row's code is inlined into each parallel loop (called, it costs each row a copy of
 # the stencil tuple and its reference counts, which both threads contend for); so it
 # reads its segments rather than working them out, and each loop holds one copy of it,
 # which keeps numba's first compilation short.
-
-
-@nb.njit(inline="always")
-def _axpy(out, o, field, p, c, m):
-    for t in range(m):
-        out[o + t] += c * field[p + t]
 
 
 @nb.njit(inline="always")
@@ -272,29 +268,6 @@ def _stored_segment(op, r, k):
     seg = op[12]
     return (op[11][r, k], seg[r, k, 0], seg[r, k, 1], seg[r, k, 2], seg[r, k, 3], seg[r, k, 4],
             seg[r, k, 5])
-
-
-@nb.njit(inline="always")
-def _outside(op, r, k, n, lo, hi, field, out):
-    """Offset k's terms outside the common run [lo, hi) of its group, from the row's
-    segments (``stencil_segments``)."""
-    c = op[11][r, k]
-    if c != 0.0:
-        _, base, a, b, first, length, shift = _stored_segment(op, r, k)
-        start = np.int64(op[0][r])
-        end = min(b, lo)
-        if a < end:
-            _axpy(out, np.uint64(start + a), field, np.uint64(base + a), c, np.uint64(end - a))
-        begin = max(a, hi)
-        if begin < b:
-            _axpy(out, np.uint64(start + begin), field, np.uint64(base + begin), c, np.uint64(b - begin))
-        before, after = c * op[10][0], c * op[10][1]
-        if before != 0.0:  # column t + shift < 0 of the source row: its image of column -1 - (t + shift)
-            for t in range(a):
-                out[start + t] += before * field[first - 1 - (t + shift)]
-        if after != 0.0:  # past the last column: the image of column 2 length - 1 - (t + shift)
-            for t in range(b, n):
-                out[start + t] += after * field[first + 2 * length - 1 - (t + shift)]
 
 
 @nb.njit(inline="always")
@@ -344,18 +317,16 @@ def _taps(op, r, kind, out, g, width, lo, m, jb):
 
 @nb.njit(inline="always")
 def _row_edges(op, r, field, out):
-    """out = L field on lattice row r outside its fast run, offset by offset."""
-    kind = op[3][r]
-    start = op[0][r]
-    lo, hi = op[13][r, 0], op[13][r, 1]
-    d = op[9][kind]
-    for t in range(np.uint64(lo)):
-        out[start + t] = d * field[start + t]
-    for t in range(np.uint64(hi), op[1][r]):
-        out[start + t] = d * field[start + t]
-    n = np.int64(op[1][r])
-    for k in range(op[11].shape[1]):
-        _outside(op, r, k, n, lo, hi, field, out)
+    """out = L field on lattice row r outside its fast run: each such particle's terms,
+    listed at set-up (``stencil_edges``) in the order of the offsets, images included."""
+    d = op[9][op[3][r]]
+    particle, ptr, col, val = op[21], op[22], op[23], op[24]
+    for e in range(op[20][r], op[20][r + 1]):
+        i = particle[e]
+        acc = d * field[i]
+        for q in range(ptr[e], ptr[e + 1]):
+            acc += val[q] * field[col[q]]
+        out[i] = acc
 
 
 @nb.njit(inline="always")
@@ -586,6 +557,41 @@ def stencil_triplets(op):
                     row[m], col[m], val[m] = start + t, j, c
                     m += 1
     return row[:m], col[:m], val[:m]
+
+
+@nb.njit(cache=True)
+def stencil_edges(op):
+    """The particles outside each row's fast run and their terms: (first entry of each
+    row's particles (rows + 1), particle, first term of each particle, column, value),
+    the terms in the order of the offsets, the coefficient with its signs, as the
+    stencil reads them (``_source``)."""
+    rows_total = op[0].size
+    count = op[8].shape[1]
+    total = 0
+    for r in range(rows_total):
+        total += np.int64(op[1][r]) - (op[13][r, 1] - op[13][r, 0])
+    row_ptr = np.zeros(rows_total + 1, dtype=np.uint64)
+    particle = np.empty(total, dtype=np.uint64)
+    ptr = np.zeros(total + 1, dtype=np.uint64)
+    col = np.empty(total * count, dtype=np.uint64)
+    val = np.empty(total * count)
+    e, q = 0, 0
+    for r in range(rows_total):
+        row_ptr[r] = e
+        start = np.int64(op[0][r])
+        lo, hi = op[13][r, 0], op[13][r, 1]
+        for t in range(np.int64(op[1][r])):
+            if lo <= t < hi:
+                continue
+            particle[e], ptr[e] = start + t, q
+            for k in range(count):
+                j, c = _source(op, r, k, t)
+                if j >= 0:
+                    col[q], val[q] = j, c
+                    q += 1
+            e += 1
+    row_ptr[rows_total], ptr[e] = e, q
+    return row_ptr, particle, ptr, col[:q].copy(), val[:q].copy()
 
 
 @nb.njit(cache=True)

@@ -244,8 +244,9 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
                direct: np.ndarray) -> tuple:
     """The stencil as the loops read it: the lattice's rows, the table, each row's segments
     (``loops.stencil_segments``), the fast kernel's classes and runs (``_classes``,
-    ``_fast_rows``), the chunks of rows and their scratch, worked out here, with the rest
-    of the set-up."""
+    ``_fast_rows``), the chunks of rows and their scratch, and the terms of the particles
+    outside the fast runs (``loops.stencil_edges``), worked out here, with the rest of the
+    set-up."""
     start = np.concatenate([[0], np.cumsum(lat.row_length)[:-1]]).astype(np.uint64)
     kind = lat.row_y % 2 if lat.staggered else np.zeros_like(lat.row_y)
     most = (source_row.shape[1] - 1) // 2
@@ -257,8 +258,8 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
     run, base = _fast_rows(lat, start, source_row, source_sign, direct, taps, weights.shape[2])
     bounds = np.array(_chunks(start, int(lat.row_length.sum())), dtype=np.int64)
     scratch = np.zeros((bounds.size - 1, taps.shape[1] * int(lat.row_length.max())))
-    return rows + loops.stencil_segments(rows) + (run, base, weights, taps, bounds, scratch,
-                                                  _columns(lat, run, bounds))
+    op = rows + loops.stencil_segments(rows) + (run, base, weights, taps, bounds, scratch, _columns(lat, run, bounds))
+    return op + loops.stencil_edges(op)
 
 
 def _columns(lat: Lattice, run: np.ndarray, bounds: np.ndarray) -> np.ndarray:
