@@ -175,6 +175,14 @@ _BLOCK = 4096
 
 
 @nb.njit(parallel=True, cache=True)
+def divide(x, by):
+    """x /= by in place, on every thread: the same division as NumPy's, element by element,
+    so the same bits (Lanczos normalises a vector per step, a fifth of its time on one)."""
+    for i in nb.prange(x.size):
+        x[i] /= by
+
+
+@nb.njit(parallel=True, cache=True)
 def dot(x, y):
     n = x.size
     n_blocks = (n + _BLOCK - 1) // _BLOCK
