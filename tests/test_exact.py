@@ -107,6 +107,18 @@ def test_bounded_disk_equals_unbounded_plane_before_heat_reaches_the_edge():
     assert np.allclose(wa, wb, rtol=1e-7, atol=1e-10)
 
 
+def test_bounded_disk_in_blocks_of_radii_equals_it_at_once(monkeypatch):
+    """A fine lattice's many radii go through the modes a block at a time (memory), with
+    the same result; a last block shorter than the others included."""
+    r = np.linspace(0, 5, 1001)
+    t = 600.0  # early: over a hundred modes
+    whole = exact.finite_cylinder_temperature_rise(r, t, **HEAT, **HELD)
+    modes = exact._bessel_modes(HELD["boundary_radius"], HEAT["diffusivity"], t).size
+    monkeypatch.setattr(exact, "_MODE_BLOCK", 7 * modes)
+    blocks = exact.finite_cylinder_temperature_rise(r, t, **HEAT, **HELD)
+    assert modes > 100 and np.max(np.abs(blocks - whole)) <= 1e-12 * np.max(np.abs(whole))
+
+
 def test_bounded_disk_tends_to_the_steady_state():
     r = np.linspace(0, 5, 26)
     late = 1e10

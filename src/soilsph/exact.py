@@ -133,6 +133,10 @@ def steady_moisture_change(r, *, thermal_diffusivity, moisture_diffusivity, ther
     return -thermal_moisture_diffusivity / moisture_diffusivity * theta
 
 
+#: Mode values evaluated at a time (radii x modes), 32 MB.
+_MODE_BLOCK = 1 << 22
+
+
 def _bessel_modes(boundary_radius, diffusivity, t, floor=1e-17, most=20000):
     """Zeros j_n of J0 needed for the transient: terms decay as exp(-k j_n^2 t / b^2)."""
     if t > 0:
@@ -153,10 +157,15 @@ def finite_cylinder_temperature_rise(r, t, *, diffusivity, radius, strength, bou
         # steady amplitude; the transient is the steady state minus the decaying modes.
         coef = 2.0 * strength * radius * special.j1(zeros * radius / b) / (b * zeros * special.j1(zeros) ** 2)
         amp = coef * b**2 / (diffusivity * zeros**2) * np.exp(-diffusivity * zeros**2 * t / b**2)
-        modes = special.j0(np.outer(rr, zeros) / b)
-        steady = steady_temperature_rise(rr, thermal_diffusivity=diffusivity, radius=radius, strength=strength,
-                                         boundary_radius=b)
-        return steady - modes @ amp
+        out = steady_temperature_rise(rr, thermal_diffusivity=diffusivity, radius=radius, strength=strength,
+                                      boundary_radius=b)
+        # The modes at every radius at once would be radii x modes: at an early output of
+        # a fine lattice, hundreds of thousands by a thousand or more (20 GB at R/200).
+        rows = max(1, _MODE_BLOCK // zeros.size)
+        for first in range(0, rr.size, rows):
+            block = rr[first:first + rows]
+            out[first:first + rows] -= special.j0(np.outer(block, zeros) / b) @ amp
+        return out
 
     return _with_unique_radii(theta, r)
 
