@@ -359,7 +359,7 @@ def _row_fast(op, r, field, out, g, tile):
 
 
 #: The fast run goes through a band of rows this many lattice columns at a time: the
-#: stencil's rows of both fields and the scratch then stay in the first-level cache
+#: stencil's rows of both fields and the scratch then stay in the core's own caches
 #: while the band's next row reads them again (docs/measurements.md).
 TILE = 512
 

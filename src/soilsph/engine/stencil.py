@@ -5,9 +5,8 @@ the same offsets with the same weights, so L is one small table of (offset, weig
 per kind of row, applied row by row to the fields as the geometry stores them
 (``geometry.Lattice``); away from the edges, by the table's symmetry (``_classes``), a
 third of the arithmetic of one product per offset.  What lies beyond the domain is
-padding: held particles read as
-zero (their value in the engine's variables), mirror images as their carrier's value
-times their edge's sign.  Both enter the diagonal exactly as in ``operator.assemble``, so
+padding: held particles read as zero (their value in the engine's variables), mirror
+images as their carrier's value times their edge's sign.  Both enter the diagonal exactly as in ``operator.assemble``, so
 the two paths are the same operator to round-off.
 
 The corrected operator needs no factor per particle here: each particle's factor is
@@ -113,7 +112,9 @@ class Stencil(LinearOperator):
     weights: Table
     cell: float  # every particle's volume, m^2
     direct: np.ndarray  # bool (rows, row offsets): the row read is the lattice row itself, not an image
-    loop_args: tuple  # what the loops read (``_loop_args``), each row's source rows and signs among it
+    # What the loops read (``_loop_args``), each row's source rows and signs among it, and
+    # the scratch its loops write: a stencil is applied by one caller at a time.
+    loop_args: tuple
 
     @property
     def size(self) -> int:
@@ -234,10 +235,11 @@ def _fast_rows(lat: Lattice, start: np.ndarray, source_row: np.ndarray, source_s
 
 
 def _chunks(start: np.ndarray, size: int) -> np.ndarray:
-    """Rows split into one contiguous chunk per thread numba may start, of about equal
-    particles: each chunk owns one scratch buffer, so a step allocates nothing."""
+    """The first row of each of the contiguous chunks of rows, one per thread numba may
+    start, of about equal particles, and the row count: each chunk owns one scratch
+    buffer, so a step allocates nothing."""
     count = max(1, nb.config.NUMBA_NUM_THREADS)
-    return np.searchsorted(start, np.linspace(0, size, count + 1)[:-1]).astype(np.int64).tolist() + [start.size]
+    return np.append(np.searchsorted(start, np.linspace(0, size, count + 1)[:-1]), start.size).astype(np.int64)
 
 
 def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np.ndarray,
@@ -256,7 +258,7 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
             tab.weight, tab.diagonal, edge)
     taps, weights = _classes(tab, lat.staggered)
     run, base = _fast_rows(lat, start, source_row, source_sign, direct, taps, weights.shape[2])
-    bounds = np.array(_chunks(start, int(lat.row_length.sum())), dtype=np.int64)
+    bounds = _chunks(start, int(lat.row_length.sum()))
     scratch = np.zeros((bounds.size - 1, taps.shape[1] * int(lat.row_length.max())))
     op = rows + loops.stencil_segments(rows) + (run, base, weights, taps, bounds, scratch, _columns(lat, run, bounds))
     return op + loops.stencil_edges(op)
