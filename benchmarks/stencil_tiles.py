@@ -1,11 +1,11 @@
 """The stencil's coupled explicit step at several tile widths, in one process:
 ``python benchmarks/stencil_tiles.py [--size 1e6] [--tiles 256 512 1024 4096]``.
 
-``loops.TILE`` is read when numba compiles a loop, so each width gets its own compilation
-of ``stencil_euler`` (not cached), all on the same operator and fields.  The widths are
-then timed in turn, round after round, on 1 and 2 threads, and the best of the rounds is
-kept: a slow spell of a shared machine then lands on every width alike.  The lattice is
-``bench.py``'s (the cylinder at R/10, rectangular, grown to the size asked).
+Each width is the same stencil with another tile (``Stencil.with_tile``; ``stencil.TILE``
+is the engine's), on the same fields.  The widths are timed in turn, round after round,
+on 1 and 2 threads, and the best of the rounds is kept: a slow spell of a shared machine
+then lands on every width alike.  The lattice is ``bench.py``'s (the cylinder at R/10,
+rectangular, grown to the size asked).
 """
 
 from __future__ import annotations
@@ -31,7 +31,6 @@ def main(argv=None) -> int:
     if args.size < 1 or args.rounds < 1 or min(args.tiles) < 1:
         ap.error("--size, --rounds and every tile width must be positive")
 
-    from soilsph.engine import loops
     from soilsph.engine.operator import build
 
     sc = bench._scenario(int(args.size))
@@ -40,24 +39,19 @@ def main(argv=None) -> int:
     theta, w = bench._fields(n)[:2]
     source = np.zeros(n)
     steps = 20 if n < 5e6 else 4  # a few tenths of a second per timing
-    compiled = {}
-    for tile in args.tiles:
-        loops.TILE = tile
-        compiled[tile] = numba.njit(parallel=True)(loops.stencil_euler.py_func)
-        compiled[tile](op.loop_args, 1e-6, 1.5e-6, 1e-8, source, 1e-3, 1, theta.copy(), w.copy(),
-                       np.empty(n), np.empty(n))
+    tiled = {tile: op.with_tile(tile) for tile in args.tiles}
     print(f"{n:,} particles, rows up to {int(op.lattice.row_length.max()):,} columns; "
           f"M particle-steps/s, best of {args.rounds} rounds")
     print("| threads | " + " | ".join(f"tile {t}" for t in args.tiles) + " |")
     print("|" + " --- |" * (len(args.tiles) + 1))
     for threads in (1, 2):
         numba.set_num_threads(threads)
-        best = dict.fromkeys(compiled, np.inf)
+        best = dict.fromkeys(tiled, np.inf)
         for _ in range(args.rounds):
-            for tile, step in compiled.items():
+            for tile, stencil in tiled.items():
                 th, ww = theta.copy(), w.copy()
                 start = time.perf_counter()
-                step(op.loop_args, 1e-6, 1.5e-6, 1e-8, source, 1e-3, steps, th, ww, np.empty(n), np.empty(n))
+                stencil.euler(1e-6, 1.5e-6, 1e-8, source, 1e-3, steps, th, ww, np.empty(n), np.empty(n))
                 best[tile] = min(best[tile], time.perf_counter() - start)
         print(f"| {threads} | " + " | ".join(f"{n * steps / best[t] / 1e6:.0f}" for t in args.tiles) + " |")
     return 0

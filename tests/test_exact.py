@@ -110,7 +110,7 @@ def test_bounded_disk_equals_unbounded_plane_before_heat_reaches_the_edge():
 def test_bounded_disk_in_blocks_of_radii_equals_it_at_once(monkeypatch):
     """A fine lattice's many radii go through the modes a block at a time (memory), with
     the same result; a last block shorter than the others included."""
-    r = np.linspace(0, 5, 1001)
+    r = np.linspace(0, 5, 1000)  # blocks of 7 radii: the last one holds 6
     t = 600.0  # early: over a hundred modes
     whole = exact.finite_cylinder_temperature_rise(r, t, **HEAT, **HELD)
     modes = exact._bessel_modes(HELD["boundary_radius"], HEAT["diffusivity"], t).size

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numba.core.runtime import _nrt_python, rtsys
 
-from soilsph.engine import geometry, loops
+from soilsph.engine import geometry, stencil as stencil_module
 from soilsph.engine.kernels import KERNELS, reach
 from soilsph.engine.operator import Operator, assemble, build
 from soilsph.engine.stencil import Stencil
@@ -29,7 +29,7 @@ def lattice(arrangement, kernel, ratio, spacing=0.1):
     depth = reach(kernel, ratio, spacing)
     if arrangement == WIDE:  # 30 rows of 2.3 tiles (whole cells), at a hundredth of the spacing
         fine = spacing / 100
-        return geometry.mirrored_rectangle(fine, (loops.TILE + 88) * fine, 30 * fine, reach(kernel, ratio, fine),
+        return geometry.mirrored_rectangle(fine, (stencil_module.TILE + 88) * fine, 30 * fine, reach(kernel, ratio, fine),
                                            dict(left=1, right=-1, bottom=1, top=-1),
                                            [(0.0, -10 * fine, 4 * fine)], "volume_fraction")
     if arrangement in EDGES:
@@ -126,6 +126,35 @@ def test_two_threads_give_the_same_bits_and_a_step_allocates_nothing(arrangement
     _nrt_python.memsys_disable_stats()
     for one, two in zip(*results):
         np.testing.assert_array_equal(one, two)
+
+
+def _applied_and_stepped(op):
+    n = op.size
+    rng = np.random.default_rng(4)
+    th, w, src = rng.random(n), rng.random(n), rng.random(n)
+    applied = np.empty(n)
+    op.apply(th, applied)
+    op.euler(1.0, 0.6, 0.05, src, 0.5 / op.gershgorin_bound(), 3, th, w, np.empty(n), np.empty(n))
+    u = np.empty(n)
+    lanczos = op.lanczos_step(applied, w, 0.2, u)
+    return applied, th, w, u, np.array(lanczos)
+
+
+@pytest.mark.parametrize("arrangement", ARRANGEMENTS)
+def test_neither_the_tiles_nor_the_chunks_change_a_bit(arrangement, monkeypatch):
+    """Each particle's sum is fixed by the stencil alone: tiles of any width, and any
+    number of chunks of rows (as many as numba may start threads; more than there are
+    rows), give the same bits."""
+    p = lattice(arrangement, "gaussian", 1.0, spacing=0.05)
+    reference = _applied_and_stepped(build(p, "gaussian", 1.0, path="stencil"))
+    variants = [build(p, "gaussian", 1.0, path="stencil").with_tile(width) for width in (1, 5, 16)]
+    for threads in (1, 3, 64):
+        monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", threads)
+        variants.append(build(p, "gaussian", 1.0, path="stencil"))
+    assert variants[-1].loop_args[17].size == 65
+    for op in variants:
+        for one, other in zip(reference, _applied_and_stepped(op)):
+            np.testing.assert_array_equal(one, other)
 
 
 def test_the_corrected_stencil_is_exact_for_a_quadratic_and_conserves_a_constant():

@@ -160,7 +160,7 @@ def finite_cylinder_temperature_rise(r, t, *, diffusivity, radius, strength, bou
         out = steady_temperature_rise(rr, thermal_diffusivity=diffusivity, radius=radius, strength=strength,
                                       boundary_radius=b)
         # The modes at every radius at once would be radii x modes: at an early output of
-        # a fine lattice, hundreds of thousands by a thousand or more (20 GB at R/200).
+        # a fine lattice, hundreds of thousands by a thousand or more (docs/measurements.md).
         rows = max(1, _MODE_BLOCK // zeros.size)
         for first in range(0, rr.size, rows):
             block = rr[first:first + rows]

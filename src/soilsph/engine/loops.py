@@ -169,17 +169,17 @@ def euler_coupled(indptr, indices, weights, diagonal, lam, d_w, d_t, source, dt,
         w[:] = work_w
 
 
-# Reductions are summed in fixed blocks, then the block sums in order, so a dot product
-# is the same to the last bit whatever the number of threads.
-_BLOCK = 4096
-
-
 @nb.njit(parallel=True, cache=True)
 def divide(x, by):
     """x /= by in place, on every thread: the same division as NumPy's, element by element,
-    so the same bits (Lanczos normalises a vector per step, a fifth of its time on one)."""
+    so the same bits (Lanczos normalises a vector every step)."""
     for i in nb.prange(x.size):
         x[i] /= by
+
+
+# Reductions are summed in fixed blocks, then the block sums in order, so a dot product
+# is the same to the last bit whatever the number of threads.
+_BLOCK = 4096
 
 
 @nb.njit(parallel=True, cache=True)
@@ -233,22 +233,26 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 #   13-16 (``stencil._fast_rows``, ``stencil._classes``): each row's fast run and its row
 #     pairs' rows, each kind's weights by column class and row pair and its classes' taps;
 #   17 chunk bounds (int64, chunks + 1): the rows each parallel task takes; 18 scratch
-#     (chunks x classes * longest row): each task's G; 19 each chunk's lattice columns;
-#   20-24 (``stencil_edges``): the particles outside the fast runs and their terms.
+#     (chunks x classes * longest row): each task's G; 19 each chunk's lattice columns,
+#     which its tiles cover; 20-24 (``stencil_edges``): the particles outside the fast
+#     runs and their terms; 25 the tile width, lattice columns (``stencil.TILE``);
+#     26 whether the fast run is summed by symmetry or offset by offset (``_by_offset``).
 #
 # Where every row the stencil reads is a lattice row holding the columns it needs (all but
 # the rows and columns next to an edge), a row is summed by symmetry (``stencil._classes``):
 # first each column class's G from the sums of row pairs, then each particle's handful of
-# taps into G.  That is a third of the arithmetic of one product per offset, which, not
-# memory, limits the step while the fields are in cache.  Both passes take three classes
-# and three row pairs at a time so that their terms stay in registers.  The rest (a row's
-# ends, and whole rows beside an edge, a percent of a large lattice) reads each particle's
-# terms as listed at set-up, images included, which costs less than walking the offsets.
+# taps into G.  On the square lattice that is about half the arithmetic of one product
+# per offset, which, not memory, limits the step while the fields are in cache.  Both
+# passes take BLOCK classes and row pairs at a time so that their terms stay in registers.
+# The rest (a row's ends, and whole rows beside an edge: few, on a large lattice) reads
+# each particle's terms as listed at set-up, images included, which costs less than
+# walking the offsets.  The fast run goes through a chunk's rows a tile of columns at a
+# time, so that the rows it reads again are still near the core (docs/measurements.md).
 #
 # The row's code is inlined into each parallel loop (called, it costs each row a copy of
-# the stencil tuple and its reference counts, which both threads contend for); so it
-# reads its segments rather than working them out, and each loop holds one copy of it,
-# which keeps numba's first compilation short.
+# the stencil tuple and its reference counts, which both threads contend for); so all it
+# needs is worked out at set-up, and each loop holds one copy of it, which keeps numba's
+# first compilation short.
 
 
 @nb.njit(inline="always")
@@ -256,7 +260,7 @@ def _segment(op, r, kind, k, n):
     """Offset k of row r (n particles): (coefficient, index of column 0's source, first and
     end column whose source lies inside its row, that row's first particle, its length,
     the column shift).  No source row: coefficient 0 over the whole row, reading the row
-    itself, so that it narrows no group's common run."""
+    itself."""
     g = op[7][kind, k]
     r2 = op[4][r, g]
     start = np.int64(op[0][r])
@@ -338,44 +342,70 @@ def _row_edges(op, r, field, out):
 
 
 @nb.njit(inline="always")
+def _axpy8(out, o, field, p0, p1, p2, p3, p4, p5, p6, p7, c0, c1, c2, c3, c4, c5, c6, c7, m):
+    for t in range(m):
+        out[o + t] += (((c0 * field[p0 + t] + c1 * field[p1 + t]) + (c2 * field[p2 + t] + c3 * field[p3 + t]))
+                       + ((c4 * field[p4 + t] + c5 * field[p5 + t]) + (c6 * field[p6 + t] + c7 * field[p7 + t])))
+
+
+@nb.njit(inline="always")
+def _by_offset(op, r, field, out, lo, hi):
+    """out = L field on columns [lo, hi) of row r's fast run, one product per offset, eight
+    offsets to a pass: for the tables whose symmetry saves too little (``stencil._classes``)."""
+    start = op[0][r] + np.uint64(lo)
+    m = np.uint64(hi - lo)
+    d = op[9][op[3][r]]
+    for t in range(m):
+        out[start + t] = d * field[start + t]
+    c, seg = op[11], op[12]
+    k = 0
+    while k + 8 <= c.shape[1]:
+        _axpy8(out, start, field, np.uint64(seg[r, k, 0] + lo), np.uint64(seg[r, k + 1, 0] + lo),
+               np.uint64(seg[r, k + 2, 0] + lo), np.uint64(seg[r, k + 3, 0] + lo), np.uint64(seg[r, k + 4, 0] + lo),
+               np.uint64(seg[r, k + 5, 0] + lo), np.uint64(seg[r, k + 6, 0] + lo), np.uint64(seg[r, k + 7, 0] + lo),
+               c[r, k], c[r, k + 1], c[r, k + 2], c[r, k + 3], c[r, k + 4], c[r, k + 5], c[r, k + 6], c[r, k + 7], m)
+        k += 8
+    while k < c.shape[1]:
+        p, ck = np.uint64(seg[r, k, 0] + lo), c[r, k]
+        for t in range(m):
+            out[start + t] += ck * field[p + t]
+        k += 1
+
+
+@nb.njit(inline="always")
 def _row_fast(op, r, field, out, g, tile):
     """out = L field on the columns of lattice row r's fast run that lie in lattice
-    columns [tile, tile + TILE), by symmetry (``_sums``, ``_taps``), ``g`` the task's
-    scratch; returns those columns (first, end) within the row."""
+    columns [tile, tile + the tile width), by symmetry (``_sums``, ``_taps``), ``g`` the
+    task's scratch; returns those columns (first, end) within the row."""
     x0 = op[2][r]
-    lo, hi = max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + TILE - x0)
-    if lo < hi:
+    lo, hi = max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + op[25] - x0)
+    if lo < hi and not op[26]:
+        _by_offset(op, r, field, out, lo, hi)
+    elif lo < hi:
         kind = op[3][r]
         classes, pairs = op[15].shape[1], op[15].shape[2]
         width = g.size // classes
         low = lo + (op[13][r, 2] - op[13][r, 0])
         span = np.uint64(hi + (op[13][r, 3] - op[13][r, 1]) - low)
-        for jb in range(0, classes, 3):
-            for eb in range(0, pairs, 3):
+        for jb in range(0, classes, BLOCK):
+            for eb in range(0, pairs, BLOCK):
                 _sums(op, r, kind, field, g, width, low, span, jb, eb)
-        for jb in range(0, classes, 3):
+        for jb in range(0, classes, BLOCK):
             _taps(op, r, kind, out, g, width, lo, np.uint64(hi - lo), jb)
     return lo, max(lo, hi)
 
 
-#: The fast run goes through a band of rows this many lattice columns at a time: the
-#: stencil's rows of both fields and the scratch then stay in the core's own caches
-#: while the band's next row reads them again (docs/measurements.md).
-TILE = 512
-
-
-@nb.njit(inline="always")
-def _tiles(op, c):
-    """The first lattice column of chunk c's first tile, and of the one past its last."""
-    return op[19][c, 0], op[19][c, 1]
+#: ``_sums`` and ``_taps`` take column classes and row pairs this many at a time (their
+#: code is written out for it); ``stencil._classes`` pads its tables to whole blocks.
+BLOCK = 3
 
 
 @nb.njit(cache=True)
 def stencil_segments(op):
     """Each row's segment of each offset (``_segment``: its coefficient, and the index of
     column 0's source, first and end column inside the source row, that row's first
-    particle, its length and the column shift).  They depend on the lattice alone, so
-    the loops that apply the stencil read them instead of working them out every step."""
+    particle, its length and the column shift), from which the set-up lists every term
+    (``_source``)."""
     rows_total = op[0].size
     count = op[8].shape[1]
     coefficient = np.zeros((rows_total, count))
@@ -402,19 +432,19 @@ def stencil_segments(op):
 def stencil_apply(op, field, out):
     """out = L field."""
     for c in nb.prange(op[17].size - 1):
-        _stencil_chunk(op, c, field, out)
+        _stencil_chunk(op, c, op[18][c], field, out)
 
 
 @nb.njit(inline="always")
-def _stencil_chunk(op, c, field, out):
-    """out = L field on chunk c's rows: their edges, then their fast runs tile by tile."""
+def _stencil_chunk(op, c, g, field, out):
+    """out = L field on chunk c's rows: their edges, then their fast runs tile by tile,
+    ``g`` the chunk's scratch."""
     rows = range(op[17][c], op[17][c + 1])
     for r in rows:
         _row_edges(op, r, field, out)
-    first, end = _tiles(op, c)
-    for tile in range(first, end, TILE):
+    for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
         for r in rows:
-            _row_fast(op, r, field, out, op[18][c], tile)
+            _row_fast(op, r, field, out, g, tile)
 
 
 @nb.njit(inline="always")
@@ -445,8 +475,7 @@ def _euler_chunk(op, c, g, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w
         for f in range(fields):
             field, out = (theta, out_theta) if f == 0 else (w, out_w)
             _row_edges(op, r, field, out)
-    first, end = _tiles(op, c)
-    for tile in range(first, end, TILE):
+    for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
         for r in rows:
             lo, hi = 0, 0
             for f in range(fields):
@@ -484,7 +513,7 @@ def stencil_lanczos_step(op, v, v_prev, beta, u):
     rows, bounds = op[0].size, op[17]
     partial = np.empty(rows)
     for c in nb.prange(bounds.size - 1):
-        _stencil_chunk(op, c, v, u)
+        _stencil_chunk(op, c, op[18][c], v, u)
         for r in range(bounds[c], bounds[c + 1]):
             partial[r] = _row_update_dot(op, r, u, beta, v_prev, v)
     alpha = _in_order(partial)

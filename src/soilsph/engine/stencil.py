@@ -1,13 +1,14 @@
 """The SPH operator on a lattice, applied as a stencil: no neighbour search, no stored pairs.
 
 On the rectangular and staggered lattices every domain particle sees its neighbours at
-the same offsets with the same weights, so L is one small table of (offset, weight)
-per kind of row, applied row by row to the fields as the geometry stores them
-(``geometry.Lattice``); away from the edges, by the table's symmetry (``_classes``), a
-third of the arithmetic of one product per offset.  What lies beyond the domain is
-padding: held particles read as zero (their value in the engine's variables), mirror
-images as their carrier's value times their edge's sign.  Both enter the diagonal exactly as in ``operator.assemble``, so
-the two paths are the same operator to round-off.
+the same offsets with the same weights, so L is one small table of (offset, weight) per
+kind of row, applied row by row to the fields as the geometry stores them
+(``geometry.Lattice``); away from the edges, by the table's symmetry (``_classes``), in
+about half the arithmetic of one product per offset on the square lattice. What lies
+beyond the domain is padding: held particles read as zero (their value in the engine's
+variables), mirror images as their carrier's value times their edge's sign. Both enter
+the diagonal exactly as in ``operator.assemble``, so the two paths are the same operator
+to round-off.
 
 The corrected operator needs no factor per particle here: each particle's factor is
 2 dim / sum_j V_j c_ij r_ij^2, and on a lattice whose every point within reach is present
@@ -17,7 +18,7 @@ factor is that one number and the corrected operator is the Brookshaw table scal
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numba as nb
@@ -159,14 +160,21 @@ class Stencil(LinearOperator):
         # row reads its whole stencil inside the domain.
         return float(np.max(np.abs(self.weights.diagonal) + np.abs(self.weights.weight).sum(axis=1)))
 
+    def with_tile(self, width: int) -> Stencil:
+        """The same stencil going through its rows ``width`` columns at a time (same bits)."""
+        args = self.loop_args
+        return replace(self, loop_args=args[:25] + (np.int64(width),) + args[26:])
+
     def stored_as(self, precision: str) -> Stencil:
         # float32 weights save the CSR path a quarter of the bytes it streams; the
         # stencil streams no weights (a table of a few dozen), so it keeps float64.
         return self
 
 
-#: The fast kernel takes row pairs and column classes three at a time (``loops._sums``).
-BLOCK = 3
+#: The fast run goes through a chunk's rows this many lattice columns at a time: the
+#: stencil's rows of both fields and the scratch then stay in the core's own caches while
+#: the next rows read them again (docs/measurements.md, ``benchmarks/stencil_tiles.py``).
+TILE = 512
 
 
 def _classes(tab: Table, staggered: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -195,8 +203,8 @@ def _classes(tab: Table, staggered: bool) -> tuple[np.ndarray, np.ndarray]:
             key = (min(x, partner), max(x, partner))
             shares.setdefault(key, {})[y] = c * (0.5 if y == 0 else 1.0) * (0.5 if key[0] == key[1] else 1.0)
         per_kind.append(sorted(shares.items(), key=lambda item: (item[0][1] - item[0][0], item[0])))
-    classes = -(-max(len(k) for k in per_kind) // BLOCK) * BLOCK
-    pairs = -(-(most + 1) // BLOCK) * BLOCK
+    classes = -(-max(len(k) for k in per_kind) // loops.BLOCK) * loops.BLOCK
+    pairs = -(-(most + 1) // loops.BLOCK) * loops.BLOCK
     taps = np.zeros((len(per_kind), classes, 2), dtype=np.int64)
     weights = np.zeros((len(per_kind), classes, pairs))
     for kind, items in enumerate(per_kind):
@@ -205,6 +213,23 @@ def _classes(tab: Table, staggered: bool) -> tuple[np.ndarray, np.ndarray]:
             for e, c in by_pair.items():
                 weights[kind, j, e] = c
     return taps, weights
+
+
+#: The symmetric sum is taken where it needs at most this share of the operations of one
+#: product per offset: the square lattice's 3-by-3 tables (about half); the staggered
+#: lattice's and longer kernels' tables, padded and half empty, were slower by symmetry
+#: than offset by offset (docs/measurements.md).
+SYMMETRY_SHARE = 0.5
+
+
+def _by_symmetry(tab: Table, taps: np.ndarray, weights: np.ndarray) -> bool:
+    """Whether ``loops._row_fast`` sums by the table's symmetry: its operations per particle
+    and field (each block of classes and pairs: 3 sums, 9 products and 6 additions, 3 more
+    after the first block of pairs; each block of classes: 5 additions, one more after the
+    first), against two per offset."""
+    classes, pairs = weights.shape[1] // loops.BLOCK, weights.shape[2] // loops.BLOCK
+    symmetric = classes * pairs * 18 + classes * (pairs - 1) * 3 + classes * 5 + (classes - 1)
+    return symmetric <= SYMMETRY_SHARE * 2 * tab.dx.shape[1]
 
 
 def _fast_rows(lat: Lattice, start: np.ndarray, source_row: np.ndarray, source_sign: np.ndarray,
@@ -261,7 +286,10 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
     bounds = _chunks(start, int(lat.row_length.sum()))
     scratch = np.zeros((bounds.size - 1, taps.shape[1] * int(lat.row_length.max())))
     op = rows + loops.stencil_segments(rows) + (run, base, weights, taps, bounds, scratch, _columns(lat, run, bounds))
-    return op + loops.stencil_edges(op)
+    symmetric = _by_symmetry(tab, taps, weights)
+    # Offset by offset, a row's passes stream whole rows best: a tile is the whole row.
+    tile = TILE if symmetric else max(1, int(lat.row_length.max()))
+    return op + loops.stencil_edges(op) + (np.int64(tile), symmetric)
 
 
 def _columns(lat: Lattice, run: np.ndarray, bounds: np.ndarray) -> np.ndarray:
