@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numba.core.runtime import _nrt_python, rtsys
 
-from soilsph.engine import geometry, stencil as stencil_module
+from soilsph.engine import geometry, loops, stencil as stencil_module
 from soilsph.engine.kernels import KERNELS, reach
 from soilsph.engine.operator import Operator, assemble, build
 from soilsph.engine.stencil import Stencil
@@ -140,21 +140,54 @@ def _applied_and_stepped(op):
     return applied, th, w, u, np.array(lanczos)
 
 
-@pytest.mark.parametrize("arrangement", ARRANGEMENTS)
-def test_neither_the_tiles_nor_the_chunks_change_a_bit(arrangement, monkeypatch):
+#: Each way of summing that goes through tiles, on each arrangement it can sum.
+TILED = [(a, how) for a in ARRANGEMENTS for how in ("rank one", "by symmetry")
+         if not (a == "staggered" and how == "rank one")]
+
+
+@pytest.mark.parametrize("arrangement, how", TILED)
+def test_neither_the_tiles_nor_the_chunks_change_a_bit(arrangement, how, monkeypatch):
     """Each particle's sum is fixed by the stencil alone: tiles of any width, and any
     number of chunks of rows (as many as numba may start threads; more than there are
-    rows), give the same bits."""
+    rows), give the same bits, summed either way that tiles."""
     p = lattice(arrangement, "gaussian", 1.0, spacing=0.05)
-    reference = _applied_and_stepped(build(p, "gaussian", 1.0, path="stencil"))
-    variants = [build(p, "gaussian", 1.0, path="stencil").with_tile(width) for width in (1, 5, 16)]
+    how = loops.BY_RANK_ONE if how == "rank one" else loops.BY_SYMMETRY
+    reference = _applied_and_stepped(build(p, "gaussian", 1.0, path="stencil").with_sum(how))
+    variants = [build(p, "gaussian", 1.0, path="stencil").with_sum(how).with_tile(width) for width in (1, 5, 16)]
     for threads in (1, 3, 64):
         monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", threads)
-        variants.append(build(p, "gaussian", 1.0, path="stencil"))
+        variants.append(build(p, "gaussian", 1.0, path="stencil").with_sum(how))
     assert variants[-1].loop_args[17].size == 65
     for op in variants:
         for one, other in zip(reference, _applied_and_stepped(op)):
             np.testing.assert_array_equal(one, other)
+
+
+def test_each_table_is_summed_the_cheapest_way_and_every_way_agrees():
+    """The Gaussian at ratio 1 fills the five-by-five square with a product of one factor
+    per axis: it is summed as one (``stencil._rank_one``). Other tables are not, and a
+    wrong rank-one request is refused. On the same lattice the three sums agree to
+    round-off, in every step the engine takes."""
+    chosen = {}
+    for arrangement in ("rectangular", "staggered", "mixed edges"):
+        for kernel, ratio in CASES:
+            for corrected in (False, True):
+                op = build(lattice(arrangement, kernel, ratio), kernel, ratio, corrected=corrected, path="stencil")
+                chosen[arrangement, kernel, ratio, corrected] = int(op.loop_args[26])
+    rank_one = {key for key, how in chosen.items() if how == loops.BY_RANK_ONE}
+    assert rank_one == {(a, "gaussian", 1.0, c) for a in ("rectangular", "mixed edges") for c in (False, True)}
+    assert chosen["staggered", "gaussian", 1.0, False] == chosen["rectangular", "gaussian", 0.9, False] == loops.BY_OFFSET
+    assert chosen["rectangular", "cubic_spline", 1.5, False] == loops.BY_SYMMETRY
+    disc = build(lattice("rectangular", "cubic_spline", 1.5), "cubic_spline", 1.5, path="stencil")
+    with pytest.raises(ValueError, match="not of rank one"):
+        disc.with_sum(loops.BY_RANK_ONE)
+    for arrangement in ("rectangular", "mixed edges", WIDE):
+        op = build(lattice(arrangement, "gaussian", 1.0, spacing=0.05), "gaussian", 1.0, path="stencil")
+        results = [_applied_and_stepped(op.with_sum(how)) for how in (loops.BY_RANK_ONE, loops.BY_SYMMETRY,
+                                                                       loops.BY_OFFSET)]
+        for other in results[1:]:
+            for one, two in zip(results[0], other):
+                assert relative(two, one) <= 1e-14
 
 
 def test_the_corrected_stencil_is_exact_for_a_quadratic_and_conserves_a_constant():

@@ -55,6 +55,7 @@ def apply_laplacian(indptr, indices, weights, diagonal, field, out):
 # two: with a single accumulator its chain of dependent additions, not memory, limits the
 # step while the operator is in cache (docs/measurements.md).  The order is fixed by the
 # row alone, so the thread count still cannot change a bit.
+_ZERO = np.uint64(0)
 _ONE = np.uint64(1)
 _TWO = np.uint64(2)
 
@@ -236,7 +237,9 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 #     (chunks x classes * longest row): each task's G; 19 each chunk's lattice columns,
 #     which its tiles cover; 20-24 (``stencil_edges``): the particles outside the fast
 #     runs and their terms; 25 the tile width, lattice columns (``stencil.TILE``);
-#     26 whether the fast run is summed by symmetry or offset by offset (``_by_offset``).
+#     26 how the fast run is summed: BY_OFFSET (``_by_offset``), BY_SYMMETRY (``_sums``,
+#     ``_taps``) or BY_RANK_ONE (``_columns``, ``_across``); 27 the rank-one table's
+#     factors a0, a1, a2 and its centre's share d - a0^2 (``stencil._rank_one``), else 0.
 #
 # Where every row the stencil reads is a lattice row holding the columns it needs (all but
 # the rows and columns next to an edge), a row is summed by symmetry (``stencil._classes``):
@@ -244,6 +247,8 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 # taps into G.  On the square lattice that is about half the arithmetic of one product
 # per offset, which, not memory, limits the step while the fields are in cache.  Both
 # passes take BLOCK classes and row pairs at a time so that their terms stay in registers.
+# A table that is a product of one factor per axis (the Gaussian at the scenes' ratio)
+# needs less again: a pass down the columns, then one along the row, five taps each.
 # The rest (a row's ends, and whole rows beside an edge: few, on a large lattice) reads
 # each particle's terms as listed at set-up, images included, which costs less than
 # walking the offsets.  The fast run goes through a chunk's rows a tile of columns at a
@@ -373,14 +378,40 @@ def _by_offset(op, r, field, out, lo, hi):
 
 
 @nb.njit(inline="always")
+def _columns(op, r, field, g, at, low, m):
+    """g[at + x] = sum_dy a_|dy| f(row + dy, x) for m columns x from ``low``: the rank-one
+    table's pass down the columns of row r, from its row pairs' rows."""
+    base, a = op[14], op[27]
+    p0 = np.uint64(base[r, 0, 0] + low)
+    p1, q1 = np.uint64(base[r, 1, 0] + low), np.uint64(base[r, 1, 1] + low)
+    p2, q2 = np.uint64(base[r, 2, 0] + low), np.uint64(base[r, 2, 1] + low)
+    a0, a1, a2 = a[0], a[1], a[2]
+    o = at + np.uint64(low)
+    for t in range(m):
+        g[o + t] = a0 * field[p0 + t] + (a1 * (field[p1 + t] + field[q1 + t]) + a2 * (field[p2 + t] + field[q2 + t]))
+
+
+@nb.njit(inline="always")
+def _across(a0, a1, a2, d, g, c, f):
+    """L f at the column c of ``g`` (``_columns``), f the particle's own value."""
+    return (a0 * g[c] + (a1 * (g[c - _ONE] + g[c + _ONE]) + a2 * (g[c - _TWO] + g[c + _TWO]))) + d * f
+
+
+@nb.njit(inline="always")
 def _row_fast(op, r, field, out, g, tile):
     """out = L field on the columns of lattice row r's fast run that lie in lattice
     columns [tile, tile + the tile width), by symmetry (``_sums``, ``_taps``), ``g`` the
     task's scratch; returns those columns (first, end) within the row."""
     x0 = op[2][r]
     lo, hi = max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + op[25] - x0)
-    if lo < hi and not op[26]:
+    if lo < hi and op[26] == BY_OFFSET:
         _by_offset(op, r, field, out, lo, hi)
+    elif lo < hi and op[26] == BY_RANK_ONE:
+        _columns(op, r, field, g, _ZERO, lo - 2, np.uint64(hi - lo + 4))
+        a = op[27]
+        start = op[0][r]
+        for t in range(np.uint64(lo), np.uint64(hi)):
+            out[start + t] = _across(a[0], a[1], a[2], a[3], g, t, field[start + t])
     elif lo < hi:
         kind = op[3][r]
         classes, pairs = op[15].shape[1], op[15].shape[2]
@@ -398,6 +429,9 @@ def _row_fast(op, r, field, out, g, tile):
 #: ``_sums`` and ``_taps`` take column classes and row pairs this many at a time (their
 #: code is written out for it); ``stencil._classes`` pads its tables to whole blocks.
 BLOCK = 3
+
+#: How a row's fast run is summed (the stencil tuple's entry 26).
+BY_OFFSET, BY_SYMMETRY, BY_RANK_ONE = 0, 1, 2
 
 
 @nb.njit(cache=True)
@@ -465,6 +499,33 @@ def _update(op, r, first, end, lam, d_w, d_t, source, dt, theta, w, out_theta, o
 
 
 @nb.njit(inline="always")
+def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
+    """``_row_fast`` and ``_update`` in one pass for a rank-one table: both fields' passes
+    down the columns land in the scratch, and each particle's L is used as it is formed
+    (the same bits as applying L, then updating)."""
+    x0 = op[2][r]
+    lo, hi = max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + op[25] - x0)
+    if lo >= hi:
+        return
+    a0, a1, a2, d = op[27][0], op[27][1], op[27][2], op[27][3]
+    start = op[0][r]
+    other = np.uint64(g.size // 2)  # w's columns: a row of any length fits in half the scratch
+    _columns(op, r, theta, g, _ZERO, lo - 2, np.uint64(hi - lo + 4))
+    if w.size == 0:
+        for t in range(np.uint64(lo), np.uint64(hi)):
+            i = start + t
+            out_theta[i] = theta[i] + dt * (lam * _across(a0, a1, a2, d, g, t, theta[i]) + source[i])
+        return
+    _columns(op, r, w, g, other, lo - 2, np.uint64(hi - lo + 4))
+    for t in range(np.uint64(lo), np.uint64(hi)):
+        i = start + t
+        lt = _across(a0, a1, a2, d, g, t, theta[i])
+        lw = _across(a0, a1, a2, d, g, other + t, w[i])
+        out_theta[i] = theta[i] + dt * (lam * lt + source[i])
+        out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
+
+
+@nb.njit(inline="always")
 def _euler_chunk(op, c, g, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
     """One explicit Euler step of chunk c's rows: L lands in the outputs, which the update
     then overwrites in place, tile by tile while they are in cache.  The fields take
@@ -477,6 +538,9 @@ def _euler_chunk(op, c, g, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w
             _row_edges(op, r, field, out)
     for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
         for r in rows:
+            if op[26] == BY_RANK_ONE:
+                _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w)
+                continue
             lo, hi = 0, 0
             for f in range(fields):
                 field, out = (theta, out_theta) if f == 0 else (w, out_w)

@@ -3,8 +3,9 @@
 On the rectangular and staggered lattices every domain particle sees its neighbours at
 the same offsets with the same weights, so L is one small table of (offset, weight) per
 kind of row, applied row by row to the fields as the geometry stores them
-(``geometry.Lattice``); away from the edges, by the table's symmetry (``_classes``), in
-about half the arithmetic of one product per offset on the square lattice. What lies
+(``geometry.Lattice``); away from the edges, as a product of one factor per axis where
+the table is one (``_rank_one``: the scenes' Gaussian), else by the table's symmetry
+(``_classes``) where that halves the arithmetic of one product per offset. What lies
 beyond the domain is padding: held particles read as zero (their value in the engine's
 variables), mirror images as their carrier's value times their edge's sign. Both enter
 the diagonal exactly as in ``operator.assemble``, so the two paths are the same operator
@@ -165,15 +166,24 @@ class Stencil(LinearOperator):
         args = self.loop_args
         return replace(self, loop_args=args[:25] + (np.int64(width),) + args[26:])
 
+    def with_sum(self, how: int) -> Stencil:
+        """The same stencil summed another way (``loops.BY_OFFSET``, ``BY_SYMMETRY`` or, for a
+        table of rank one, ``BY_RANK_ONE``): the same operator to round-off, for comparing them."""
+        args = self.loop_args
+        if how == loops.BY_RANK_ONE and not args[27].any():
+            raise ValueError("this stencil's table is not of rank one")
+        return replace(self, loop_args=args[:26] + (np.int64(how),) + args[27:])
+
     def stored_as(self, precision: str) -> Stencil:
         # float32 weights save the CSR path a quarter of the bytes it streams; the
         # stencil streams no weights (a table of a few dozen), so it keeps float64.
         return self
 
 
-#: The fast run goes through a chunk's rows this many lattice columns at a time: the
-#: stencil's rows of both fields and the scratch then stay in the core's own caches while
-#: the next rows read them again (docs/measurements.md, ``benchmarks/stencil_tiles.py``).
+#: Summed by symmetry, the fast run goes through a chunk's rows this many lattice columns
+#: at a time: the stencil's rows of both fields and the scratch then stay in the core's own
+#: caches while the next rows read them again (docs/measurements.md,
+#: ``benchmarks/stencil_tiles.py``).
 TILE = 512
 
 
@@ -232,6 +242,31 @@ def _by_symmetry(tab: Table, taps: np.ndarray, weights: np.ndarray) -> bool:
     return symmetric <= SYMMETRY_SHARE * 2 * tab.dx.shape[1]
 
 
+def _rank_one(tab: Table) -> np.ndarray | None:
+    """(a0, a1, a2, d - a0^2) where the table is the full five-by-five square of rank one,
+    w(dx, dy) = a_|dx| a_|dy| with the centre left out: the Gaussian at the scenes' ratio of
+    1, whose weight is a product of one factor per axis.  Then L f = sum_dx a_|dx| V(x + dx)
+    + (d - a0^2) f, V = sum_dy a_|dy| f(row + dy): two passes of five taps, a third of the
+    products of the sum by symmetry.  None for every other table."""
+    if tab.dx.shape[0] != 1 or tab.dx.shape[1] != 24 or np.abs(tab.dx).max() != 2 or np.abs(tab.dy).max() != 2:
+        return None
+    square = np.zeros((5, 5))
+    square[tab.dy[0] + 2, tab.dx[0] + 2] = tab.weight[0]
+    a0 = square[2, 3] / np.sqrt(square[3, 3])
+    a = np.array([a0, square[2, 3] / a0, square[2, 4] / a0])
+    full = a[np.abs(np.arange(-2, 3))]
+    product = np.outer(full, full)
+    product[2, 2] = 0.0
+    if np.max(np.abs(product - square)) > RANK_ONE_TOLERANCE * np.max(square):
+        return None
+    return np.append(a, tab.diagonal[0] - a0**2)
+
+
+#: How far from a product the table may be and still be summed as one: its entries come
+#: from exp(-q^2) at each offset's distance, a product of exp(-qx^2) exp(-qy^2) to round-off.
+RANK_ONE_TOLERANCE = 1e-13
+
+
 def _fast_rows(lat: Lattice, start: np.ndarray, source_row: np.ndarray, source_sign: np.ndarray,
                direct: np.ndarray, taps: np.ndarray, pairs: int) -> tuple[np.ndarray, np.ndarray]:
     """Each row's run (rows, 4): the columns [lo, hi) the fast kernel computes and the
@@ -286,10 +321,16 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
     bounds = _chunks(start, int(lat.row_length.sum()))
     scratch = np.zeros((bounds.size - 1, taps.shape[1] * int(lat.row_length.max())))
     op = rows + loops.stencil_segments(rows) + (run, base, weights, taps, bounds, scratch, _columns(lat, run, bounds))
-    symmetric = _by_symmetry(tab, taps, weights)
-    # Offset by offset, a row's passes stream whole rows best: a tile is the whole row.
-    tile = TILE if symmetric else max(1, int(lat.row_length.max()))
-    return op + loops.stencil_edges(op) + (np.int64(tile), symmetric)
+    factors = _rank_one(tab)
+    if factors is not None:
+        how = loops.BY_RANK_ONE
+    else:
+        how = loops.BY_SYMMETRY if _by_symmetry(tab, taps, weights) else loops.BY_OFFSET
+        factors = np.zeros(4)
+    # Offset by offset and by rank one, a row's passes stream whole rows best (their few
+    # rows of both fields stay in the core's second cache): a tile is the whole row.
+    tile = TILE if how == loops.BY_SYMMETRY else max(1, int(lat.row_length.max()))
+    return op + loops.stencil_edges(op) + (np.int64(tile), np.int64(how), factors)
 
 
 def _columns(lat: Lattice, run: np.ndarray, bounds: np.ndarray) -> np.ndarray:
