@@ -72,13 +72,19 @@ def test_a_short_euler_run_agrees_with_csr(pair):
     n = csr.size
     rng = np.random.default_rng(1)
     th0, w0, src = rng.random(n), rng.random(n), rng.random(n)
+    # A source on the first quarter of the particles, as a scene's is local: the rows
+    # without any skip reading it.
+    local = np.where(np.arange(n) < n // 4, src, 0.0)
     dt = 1.0 / csr.gershgorin_bound()  # half the Gershgorin limit of lambda = 1: stable
     runs = []
     for op in (csr, stencil):
         th, w, heat = th0.copy(), w0.copy(), th0.copy()
         op.euler(1.0, 0.6, 0.05, src, dt, 15, th, w, np.empty(n), np.empty(n))
         op.euler(1.0, 0.0, 0.0, src, dt, 15, heat, None, np.empty(n), None)
-        runs.append((th, w, heat))
+        th_local, w_local, heat_local = th0.copy(), w0.copy(), th0.copy()
+        op.euler(1.0, 0.6, 0.05, local, dt, 15, th_local, w_local, np.empty(n), np.empty(n))
+        op.euler(1.0, 0.0, 0.0, local, dt, 15, heat_local, None, np.empty(n), None)
+        runs.append((th, w, heat, th_local, w_local, heat_local))
     for one, other in zip(*runs):
         assert relative(other, one) <= TOLERANCE
 

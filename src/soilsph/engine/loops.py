@@ -499,10 +499,11 @@ def _update(op, r, first, end, lam, d_w, d_t, source, dt, theta, w, out_theta, o
 
 
 @nb.njit(inline="always")
-def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
+def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w):
     """``_row_fast`` and ``_update`` in one pass for a rank-one table: both fields' passes
     down the columns land in the scratch, and each particle's L is used as it is formed
-    (the same bits as applying L, then updating)."""
+    (the same values as applying L, then updating).  A row with no source (``sourced``
+    false: most rows) does not read the source array, an eighth of a step's bytes."""
     x0 = op[2][r]
     lo, hi = max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + op[25] - x0)
     if lo >= hi:
@@ -511,22 +512,35 @@ def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, dt, theta, w, out_th
     start = op[0][r]
     other = np.uint64(g.size // 2)  # w's columns: a row of any length fits in half the scratch
     _columns(op, r, theta, g, _ZERO, lo - 2, np.uint64(hi - lo + 4))
-    if w.size == 0:
+    if w.size == 0 and sourced:
         for t in range(np.uint64(lo), np.uint64(hi)):
             i = start + t
             out_theta[i] = theta[i] + dt * (lam * _across(a0, a1, a2, d, g, t, theta[i]) + source[i])
         return
+    if w.size == 0:
+        for t in range(np.uint64(lo), np.uint64(hi)):
+            i = start + t
+            out_theta[i] = theta[i] + dt * (lam * _across(a0, a1, a2, d, g, t, theta[i]))
+        return
     _columns(op, r, w, g, other, lo - 2, np.uint64(hi - lo + 4))
+    if sourced:
+        for t in range(np.uint64(lo), np.uint64(hi)):
+            i = start + t
+            lt = _across(a0, a1, a2, d, g, t, theta[i])
+            lw = _across(a0, a1, a2, d, g, other + t, w[i])
+            out_theta[i] = theta[i] + dt * (lam * lt + source[i])
+            out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
+        return
     for t in range(np.uint64(lo), np.uint64(hi)):
         i = start + t
         lt = _across(a0, a1, a2, d, g, t, theta[i])
         lw = _across(a0, a1, a2, d, g, other + t, w[i])
-        out_theta[i] = theta[i] + dt * (lam * lt + source[i])
+        out_theta[i] = theta[i] + dt * (lam * lt)
         out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
 
 
 @nb.njit(inline="always")
-def _euler_chunk(op, c, g, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
+def _euler_chunk(op, c, g, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w):
     """One explicit Euler step of chunk c's rows: L lands in the outputs, which the update
     then overwrites in place, tile by tile while they are in cache.  The fields take
     turns through one copy of each part of the row's code."""
@@ -539,7 +553,7 @@ def _euler_chunk(op, c, g, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w
     for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
         for r in rows:
             if op[26] == BY_RANK_ONE:
-                _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w)
+                _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced[r], dt, theta, w, out_theta, out_w)
                 continue
             lo, hi = 0, 0
             for f in range(fields):
@@ -556,11 +570,17 @@ def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, 
     """n_steps explicit Euler steps of the paper's (9)-(10) in place, as ``euler_coupled``
     (heat alone: w and work_w empty); the buffers swap roles each step."""
     bounds = op[17]
+    sourced = np.zeros(op[0].size, dtype=np.bool_)  # per call, not per step
+    for r in nb.prange(op[0].size):
+        for t in range(op[1][r]):
+            if source[op[0][r] + t] != 0.0:
+                sourced[r] = True
+                break
     for half in range(n_steps):
         a_theta, a_w, b_theta, b_w = (theta, w, work_theta, work_w) if half % 2 == 0 else \
             (work_theta, work_w, theta, w)
         for c in nb.prange(bounds.size - 1):  # one loop, not one per parity: each is a copy of the row's code
-            _euler_chunk(op, c, op[18][c], lam, d_w, d_t, source, dt, a_theta, a_w, b_theta, b_w)
+            _euler_chunk(op, c, op[18][c], lam, d_w, d_t, source, sourced, dt, a_theta, a_w, b_theta, b_w)
     if n_steps % 2 == 1:
         theta[:] = work_theta
         w[:] = work_w
