@@ -377,7 +377,8 @@ def table(rows, bandwidths, refused=()) -> str:
          "float32, or the stencil; scipy.sparse = two float64 CSR products and the update, "
          "as a user would write it.  Speeds are in millions of particle-steps per second, "
          f"each the best of {rounds} rounds that visit every size and variant in turn.  A "
-         "ratio above 100 % means the data stayed in cache."),
+         "ratio above 100 % means the data stayed in cache, or, on the stencil, that its "
+         "steps taken two to a pass over the rows moved the fields once for both."),
         "",
         ("| particles | variant | bytes per particle-step | bound (M/s) | engine, 1 thread (M/s) | "
          "engine, 2 threads (M/s) | scipy.sparse (M/s) | engine / scipy | engine / CSR float64 (2 threads) | "

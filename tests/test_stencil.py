@@ -169,6 +169,30 @@ def test_neither_the_tiles_nor_the_chunks_change_a_bit(arrangement, how, monkeyp
             np.testing.assert_array_equal(one, other)
 
 
+@pytest.mark.parametrize("chunks", [1, 2, 3, 64])
+def test_two_steps_at_a_time_give_the_bits_of_one_at_a_time(chunks, monkeypatch):
+    """A rank-one table takes its Euler steps in pairs, one pass over the rows for both:
+    the same bits as one step per call, with and without moisture, on every lattice it
+    sums and however many chunks of rows share the pass (64: more than there are rows)."""
+    monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", chunks)
+    for arrangement in ("rectangular", *EDGES, WIDE):
+        op = build(lattice(arrangement, "gaussian", 1.0, spacing=0.05), "gaussian", 1.0, path="stencil")
+        assert op.loop_args[26] == loops.BY_RANK_ONE and op.loop_args[17].size == chunks + 1
+        n = op.size
+        rng = np.random.default_rng(5)
+        th0, w0 = rng.random(n), rng.random(n)
+        src = np.where(np.arange(n) < n // 3, rng.random(n), 0.0)
+        dt = 0.5 / op.gershgorin_bound()
+        for moist in (True, False):
+            together, apart = (th0.copy(), w0.copy() if moist else None), (th0.copy(), w0.copy() if moist else None)
+            op.euler(1.0, 0.6, 0.05, src, dt, 7, *together, np.empty(n), np.empty(n) if moist else None)
+            for _ in range(7):
+                op.euler(1.0, 0.6, 0.05, src, dt, 1, *apart, np.empty(n), np.empty(n) if moist else None)
+            for one, other in zip(together, apart):
+                if one is not None:
+                    np.testing.assert_array_equal(one, other)
+
+
 def test_each_table_is_summed_the_cheapest_way_and_every_way_agrees():
     """The Gaussian at ratio 1 fills the five-by-five square with a product of one factor
     per axis: it is summed as one (``stencil._rank_one``). Other tables are not, and a

@@ -239,7 +239,8 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 #     runs and their terms; 25 the tile width, lattice columns (``stencil.TILE``);
 #     26 how the fast run is summed: BY_OFFSET (``_by_offset``), BY_SYMMETRY (``_sums``,
 #     ``_taps``) or BY_RANK_ONE (``_columns``, ``_across``); 27 the rank-one table's
-#     factors a0, a1, a2 and its centre's share d - a0^2 (``stencil._rank_one``), else 0.
+#     factors a0, a1, a2 and its centre's share d - a0^2 (``stencil._rank_one``), else 0;
+#   28 the lag: the farthest any row reads from itself, in rows (``_rank_one_steps``).
 #
 # Where every row the stencil reads is a lattice row holding the columns it needs (all but
 # the rows and columns next to an edge), a row is summed by symmetry (``stencil._classes``):
@@ -337,13 +338,18 @@ def _row_edges(op, r, field, out):
     """out = L field on lattice row r outside its fast run: each such particle's terms,
     listed at set-up (``stencil_edges``) in the order of the offsets, images included."""
     d = op[9][op[3][r]]
-    particle, ptr, col, val = op[21], op[22], op[23], op[24]
     for e in range(op[20][r], op[20][r + 1]):
-        i = particle[e]
-        acc = d * field[i]
-        for q in range(ptr[e], ptr[e + 1]):
-            acc += val[q] * field[col[q]]
-        out[i] = acc
+        out[op[21][e]] = _edge_sum(op, e, d, field)
+
+
+@nb.njit(inline="always")
+def _edge_sum(op, e, d, field):
+    """L field at the edge particle e of the set-up's list (``stencil_edges``)."""
+    i, ptr, col, val = op[21][e], op[22], op[23], op[24]
+    acc = d * field[i]
+    for q in range(ptr[e], ptr[e + 1]):
+        acc += val[q] * field[col[q]]
+    return acc
 
 
 @nb.njit(inline="always")
@@ -540,8 +546,46 @@ def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, 
 
 
 @nb.njit(inline="always")
-def _euler_chunk(op, c, g, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w):
-    """One explicit Euler step of chunk c's rows: L lands in the outputs, which the update
+def _row_step(op, c, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w):
+    """One explicit Euler step of lattice row r alone, for a rank-one table: its edges
+    (``_row_edges``' terms, each particle updated as its L is formed: the same bits),
+    then its fast run tile by tile (``_rank_one_update``)."""
+    d = op[9][op[3][r]]
+    for e in range(op[20][r], op[20][r + 1]):
+        i = op[21][e]
+        lt = _edge_sum(op, e, d, theta)
+        out_theta[i] = theta[i] + dt * (lam * lt + source[i])
+        if w.size != 0:
+            out_w[i] = w[i] + dt * (d_t * lt + d_w * _edge_sum(op, e, d, w))
+    for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
+        _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w)
+
+
+@nb.njit(inline="always")
+def _rank_one_steps(op, c, mode, g, lam, d_w, d_t, source, sourced, dt, theta, w, work_theta, work_w):
+    """Explicit Euler steps of chunk c's rows for a rank-one table, row by row: one step,
+    fields to work (``mode`` 0), or two in one pass over the rows, while the rows the
+    second step reads are still in cache (1, then 2).  The pass takes the first step of
+    row r (fields to work), then the second of row r - lag (work to fields), whose rows
+    within ``lag`` the first has just written and whose own first step no later row
+    needs.  The rows within ``lag`` of the chunk's ends take their second step in a pass
+    of their own (mode 2), after every chunk's first: the next chunk's rows read them."""
+    first, end, lag = op[17][c], op[17][c + 1], op[28]
+    count = 2 if mode == 1 else 1  # not a constant: the row's code is not copied per step
+    for r in range(first, end):
+        for s in range(count):
+            second = s == 1 or mode == 2
+            x = r - lag if s == 1 else r
+            inner = first + lag <= x < end - lag
+            if not second or (mode == 1 and inner) or (mode == 2 and not inner):
+                a_theta, a_w, b_theta, b_w = (work_theta, work_w, theta, w) if second else \
+                    (theta, w, work_theta, work_w)
+                _row_step(op, c, x, g, lam, d_w, d_t, source, sourced[x], dt, a_theta, a_w, b_theta, b_w)
+
+
+@nb.njit(inline="always")
+def _euler_chunk(op, c, g, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
+    """One explicit Euler step of chunk c's rows, for a table not of rank one: L lands in the outputs, which the update
     then overwrites in place, tile by tile while they are in cache.  The fields take
     turns through one copy of each part of the row's code."""
     fields = 1 if w.size == 0 else 2
@@ -552,9 +596,6 @@ def _euler_chunk(op, c, g, lam, d_w, d_t, source, sourced, dt, theta, w, out_the
             _row_edges(op, r, field, out)
     for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
         for r in rows:
-            if op[26] == BY_RANK_ONE:
-                _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced[r], dt, theta, w, out_theta, out_w)
-                continue
             lo, hi = 0, 0
             for f in range(fields):
                 field, out = (theta, out_theta) if f == 0 else (w, out_w)
@@ -576,12 +617,22 @@ def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, 
             if source[op[0][r] + t] != 0.0:
                 sourced[r] = True
                 break
-    for half in range(n_steps):
-        a_theta, a_w, b_theta, b_w = (theta, w, work_theta, work_w) if half % 2 == 0 else \
+    # A rank-one table takes its steps two at a time (``_rank_one_steps``): its step is
+    # bounded by the bytes it moves, and the pair moves the fields once.
+    rank_one = op[26] == BY_RANK_ONE
+    pairs = n_steps // 2 if rank_one else 0
+    single = n_steps - 2 * pairs
+    for k in range(2 * pairs + single):
+        half = k - 2 * pairs
+        a_theta, a_w, b_theta, b_w = (theta, w, work_theta, work_w) if half < 0 or half % 2 == 0 else \
             (work_theta, work_w, theta, w)
-        for c in nb.prange(bounds.size - 1):  # one loop, not one per parity: each is a copy of the row's code
-            _euler_chunk(op, c, op[18][c], lam, d_w, d_t, source, sourced, dt, a_theta, a_w, b_theta, b_w)
-    if n_steps % 2 == 1:
+        mode = 1 + k % 2 if half < 0 else 0
+        for c in nb.prange(bounds.size - 1):  # one loop: each is a copy of the row's code
+            if rank_one:
+                _rank_one_steps(op, c, mode, op[18][c], lam, d_w, d_t, source, sourced, dt, a_theta, a_w, b_theta, b_w)
+            else:
+                _euler_chunk(op, c, op[18][c], lam, d_w, d_t, source, dt, a_theta, a_w, b_theta, b_w)
+    if single % 2 == 1:
         theta[:] = work_theta
         w[:] = work_w
 

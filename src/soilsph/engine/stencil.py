@@ -330,7 +330,9 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
     # Offset by offset and by rank one, a row's passes stream whole rows best (their few
     # rows of both fields stay in the core's second cache): a tile is the whole row.
     tile = TILE if how == loops.BY_SYMMETRY else max(1, int(lat.row_length.max()))
-    return op + loops.stencil_edges(op) + (np.int64(tile), np.int64(how), factors)
+    valid = source_row >= 0
+    lag = np.abs(source_row - np.arange(source_row.shape[0])[:, None])[valid].max() if valid.any() else 0
+    return op + loops.stencil_edges(op) + (np.int64(tile), np.int64(how), factors, np.int64(lag))
 
 
 def _columns(lat: Lattice, run: np.ndarray, bounds: np.ndarray) -> np.ndarray:
