@@ -82,8 +82,10 @@ def step_bytes(n: int, nnz: int, weight_bytes: int) -> int:
 
 
 def stencil_step_bytes(n: int) -> int:
-    """Bytes one coupled explicit step on the stencil must move: the source and both fields
-    read, both fields written (the weights are a table that stays in cache)."""
+    """Bytes one coupled explicit step on the stencil moves, nominally: the source and both
+    fields read, both fields written (the weights are a table that stays in cache).  A
+    rank-one stencil moves fewer: it reads the source only on the rows that have one, and
+    moves the fields once for each pair of steps."""
     return n * 8 + n * 2 * 8 + n * 2 * 8
 
 
@@ -372,7 +374,7 @@ def table(rows, bandwidths, refused=()) -> str:
          f"{min(bandwidths[2]) / 1e9:.1f} to {bandwidth / 1e9:.1f} GB/s).  The bound on "
          "particle-steps/s is that bandwidth divided by the bytes one step must move per "
          "particle: on CSR the operator once, the source, both fields read and written; on "
-         "the stencil the source and the fields alone.  Engine = the fused numba step (one "
+         "the stencil, nominally, the source and the fields alone.  Engine = the fused numba step (one "
          "pass serves both fields): CSR with the pair weights stored as float64 or as "
          "float32, or the stencil; scipy.sparse = two float64 CSR products and the update, "
          "as a user would write it.  Speeds are in millions of particle-steps per second, "

@@ -1,8 +1,9 @@
 """The stencil's coupled explicit step at several tile widths, in one process:
 ``python benchmarks/stencil_tiles.py [--size 1e6] [--tiles 256 512 1024 4096]``.
 
-Each width is the same stencil with another tile (``Stencil.with_tile``; ``stencil.TILE``
-is the engine's), on the same fields.  The widths are timed in turn, round after round,
+Each width is the same stencil with another tile (``Stencil.with_tile``; the engine takes
+``stencil.TILE`` for a table summed by symmetry, whole rows for the others), on the same
+fields.  The widths are timed in turn, round after round,
 on 1 and 2 threads, and the best of the rounds is kept: a slow spell of a shared machine
 then lands on every width alike.  The lattice is ``bench.py``'s (the cylinder at R/10,
 rectangular, grown to the size asked).

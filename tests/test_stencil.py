@@ -1,6 +1,8 @@
 """The stencil path (engine/stencil.py) against CSR on the same lattice, its threads, and
 which path the engine takes."""
 
+from dataclasses import replace
+
 import numba
 import numpy as np
 import pytest
@@ -146,18 +148,20 @@ def _applied_and_stepped(op):
     return applied, th, w, u, np.array(lanczos)
 
 
-#: Each way of summing that goes through tiles, on each arrangement it can sum.
+#: Each way of summing, on each arrangement it can sum (the offset-by-offset sum on the
+#: staggered lattice, whose table it is chosen for).
+SUMS = {"rank one": loops.BY_RANK_ONE, "by symmetry": loops.BY_SYMMETRY, "by offset": loops.BY_OFFSET}
 TILED = [(a, how) for a in ARRANGEMENTS for how in ("rank one", "by symmetry")
-         if not (a == "staggered" and how == "rank one")]
+         if not (a == "staggered" and how == "rank one")] + [("staggered", "by offset")]
 
 
 @pytest.mark.parametrize("arrangement, how", TILED)
 def test_neither_the_tiles_nor_the_chunks_change_a_bit(arrangement, how, monkeypatch):
     """Each particle's sum is fixed by the stencil alone: tiles of any width, and any
     number of chunks of rows (as many as numba may start threads; more than there are
-    rows), give the same bits, summed either way that tiles."""
+    rows), give the same bits, whichever way it is summed."""
     p = lattice(arrangement, "gaussian", 1.0, spacing=0.05)
-    how = loops.BY_RANK_ONE if how == "rank one" else loops.BY_SYMMETRY
+    how = SUMS[how]
     reference = _applied_and_stepped(build(p, "gaussian", 1.0, path="stencil").with_sum(how))
     variants = [build(p, "gaussian", 1.0, path="stencil").with_sum(how).with_tile(width) for width in (1, 5, 16)]
     for threads in (1, 3, 64):
@@ -172,25 +176,32 @@ def test_neither_the_tiles_nor_the_chunks_change_a_bit(arrangement, how, monkeyp
 @pytest.mark.parametrize("chunks", [1, 2, 3, 64])
 def test_two_steps_at_a_time_give_the_bits_of_one_at_a_time(chunks, monkeypatch):
     """A rank-one table takes its Euler steps in pairs, one pass over the rows for both:
-    the same bits as one step per call, with and without moisture, on every lattice it
-    sums and however many chunks of rows share the pass (64: more than there are rows)."""
+    the same bits as one step per call, for an even and an odd count, with and without
+    moisture, on every lattice it sums and however many chunks of rows share the pass
+    (64: more than there are rows).  A longer lag than the stencil's reach changes no bit
+    either; a shorter one would (``stencil._loop_args`` measures it)."""
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", chunks)
     for arrangement in ("rectangular", *EDGES, WIDE):
         op = build(lattice(arrangement, "gaussian", 1.0, spacing=0.05), "gaussian", 1.0, path="stencil")
         assert op.loop_args[26] == loops.BY_RANK_ONE and op.loop_args[17].size == chunks + 1
+        assert op.loop_args[28] == 2  # the table reaches two rows, images included
+        longer = replace(op, loop_args=op.loop_args[:28] + (np.int64(3),))
         n = op.size
         rng = np.random.default_rng(5)
         th0, w0 = rng.random(n), rng.random(n)
         src = np.where(np.arange(n) < n // 3, rng.random(n), 0.0)
         dt = 0.5 / op.gershgorin_bound()
-        for moist in (True, False):
-            together, apart = (th0.copy(), w0.copy() if moist else None), (th0.copy(), w0.copy() if moist else None)
-            op.euler(1.0, 0.6, 0.05, src, dt, 7, *together, np.empty(n), np.empty(n) if moist else None)
-            for _ in range(7):
-                op.euler(1.0, 0.6, 0.05, src, dt, 1, *apart, np.empty(n), np.empty(n) if moist else None)
-            for one, other in zip(together, apart):
-                if one is not None:
-                    np.testing.assert_array_equal(one, other)
+        for moist, steps in ((True, 7), (True, 6), (False, 7), (False, 6)):
+            runs = []
+            for stepper, per_call in ((op, steps), (longer, steps), (op, 1)):
+                th, w = th0.copy(), w0.copy() if moist else None
+                for _ in range(steps // per_call):
+                    stepper.euler(1.0, 0.6, 0.05, src, dt, per_call, th, w, np.empty(n), np.empty(n) if moist else None)
+                runs.append((th, w))
+            for other in runs[1:]:
+                for one, two in zip(runs[0], other):
+                    if one is not None:
+                        np.testing.assert_array_equal(one, two)
 
 
 def test_each_table_is_summed_the_cheapest_way_and_every_way_agrees():

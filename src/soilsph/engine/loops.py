@@ -234,7 +234,8 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 #   13-16 (``stencil._fast_rows``, ``stencil._classes``): each row's fast run and its row
 #     pairs' rows, each kind's weights by column class and row pair and its classes' taps;
 #   17 chunk bounds (int64, chunks + 1): the rows each parallel task takes; 18 scratch
-#     (chunks x classes * longest row): each task's G; 19 each chunk's lattice columns,
+#     (chunks x classes * longest row): each task's G, or a rank-one table's column sums
+#     of both fields, one in each half; 19 each chunk's lattice columns,
 #     which its tiles cover; 20-24 (``stencil_edges``): the particles outside the fast
 #     runs and their terms; 25 the tile width, lattice columns (``stencil.TILE``);
 #     26 how the fast run is summed: BY_OFFSET (``_by_offset``), BY_SYMMETRY (``_sums``,
@@ -243,22 +244,24 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 #   28 the lag: the farthest any row reads from itself, in rows (``_rank_one_steps``).
 #
 # Where every row the stencil reads is a lattice row holding the columns it needs (all but
-# the rows and columns next to an edge), a row is summed by symmetry (``stencil._classes``):
-# first each column class's G from the sums of row pairs, then each particle's handful of
-# taps into G.  On the square lattice that is about half the arithmetic of one product
-# per offset, which, not memory, limits the step while the fields are in cache.  Both
-# passes take BLOCK classes and row pairs at a time so that their terms stay in registers.
-# A table that is a product of one factor per axis (the Gaussian at the scenes' ratio)
-# needs less again: a pass down the columns, then one along the row, five taps each.
-# The rest (a row's ends, and whole rows beside an edge: few, on a large lattice) reads
-# each particle's terms as listed at set-up, images included, which costs less than
-# walking the offsets.  The fast run goes through a chunk's rows a tile of columns at a
-# time, so that the rows it reads again are still near the core (docs/measurements.md).
+# the rows and columns next to an edge), a row is summed the cheapest way its table
+# allows.  By symmetry (``stencil._classes``): first each column class's G from the sums
+# of row pairs, then each particle's handful of taps into G; on the square lattice that is
+# about half the arithmetic of one product per offset, which, not memory, limits the step
+# while the fields are in cache.  Both passes take BLOCK classes and row pairs at a time
+# so that their terms stay in registers.  A table that is a product of one factor per
+# axis (a full five-by-five square, as the Gaussian's at h = spacing) needs less again: a
+# pass down the columns, then one along the row, five taps each.  The rest (a row's
+# ends, and whole rows beside an edge: few, on a large lattice) reads each particle's
+# terms as listed at set-up, images included, which costs less than walking the offsets.
+# The fast run goes through a chunk's rows a tile of columns at a time, so that the rows
+# it reads again are still near the core (docs/measurements.md).
 #
 # The row's code is inlined into each parallel loop (called, it costs each row a copy of
 # the stencil tuple and its reference counts, which both threads contend for); so all it
-# needs is worked out at set-up, and each loop holds one copy of it, which keeps numba's
-# first compilation short.
+# needs is worked out at set-up, and each loop holds one copy of it per way of stepping
+# (the Euler loop two: row by row for a rank-one table, tile by tile for the others),
+# which keeps numba's first compilation short.
 
 
 @nb.njit(inline="always")
@@ -406,14 +409,14 @@ def _across(a0, a1, a2, d, g, c, f):
 @nb.njit(inline="always")
 def _row_fast(op, r, field, out, g, tile):
     """out = L field on the columns of lattice row r's fast run that lie in lattice
-    columns [tile, tile + the tile width), by symmetry (``_sums``, ``_taps``), ``g`` the
-    task's scratch; returns those columns (first, end) within the row."""
+    columns [tile, tile + the tile width), summed as entry 26 says, ``g`` the task's
+    scratch; returns those columns (first, end) within the row."""
     x0 = op[2][r]
     lo, hi = max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + op[25] - x0)
     if lo < hi and op[26] == BY_OFFSET:
         _by_offset(op, r, field, out, lo, hi)
     elif lo < hi and op[26] == BY_RANK_ONE:
-        _columns(op, r, field, g, _ZERO, lo - 2, np.uint64(hi - lo + 4))
+        _columns(op, r, field, g, _ZERO, lo - RANK_ONE_REACH, np.uint64(hi - lo + 2 * RANK_ONE_REACH))
         a = op[27]
         start = op[0][r]
         for t in range(np.uint64(lo), np.uint64(hi)):
@@ -438,6 +441,9 @@ BLOCK = 3
 
 #: How a row's fast run is summed (the stencil tuple's entry 26).
 BY_OFFSET, BY_SYMMETRY, BY_RANK_ONE = 0, 1, 2
+#: A rank-one table's reach in rows and columns: its taps are written out for a
+#: five-by-five square (``_columns``, ``_across``; ``stencil._rank_one``).
+RANK_ONE_REACH = 2
 
 
 @nb.njit(cache=True)
@@ -509,7 +515,7 @@ def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, 
     """``_row_fast`` and ``_update`` in one pass for a rank-one table: both fields' passes
     down the columns land in the scratch, and each particle's L is used as it is formed
     (the same values as applying L, then updating).  A row with no source (``sourced``
-    false: most rows) does not read the source array, an eighth of a step's bytes."""
+    false) does not read the source array."""
     x0 = op[2][r]
     lo, hi = max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + op[25] - x0)
     if lo >= hi:
@@ -517,7 +523,7 @@ def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, 
     a0, a1, a2, d = op[27][0], op[27][1], op[27][2], op[27][3]
     start = op[0][r]
     other = np.uint64(g.size // 2)  # w's columns: a row of any length fits in half the scratch
-    _columns(op, r, theta, g, _ZERO, lo - 2, np.uint64(hi - lo + 4))
+    _columns(op, r, theta, g, _ZERO, lo - RANK_ONE_REACH, np.uint64(hi - lo + 2 * RANK_ONE_REACH))
     if w.size == 0 and sourced:
         for t in range(np.uint64(lo), np.uint64(hi)):
             i = start + t
@@ -528,7 +534,7 @@ def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, 
             i = start + t
             out_theta[i] = theta[i] + dt * (lam * _across(a0, a1, a2, d, g, t, theta[i]))
         return
-    _columns(op, r, w, g, other, lo - 2, np.uint64(hi - lo + 4))
+    _columns(op, r, w, g, other, lo - RANK_ONE_REACH, np.uint64(hi - lo + 2 * RANK_ONE_REACH))
     if sourced:
         for t in range(np.uint64(lo), np.uint64(hi)):
             i = start + t
@@ -611,15 +617,16 @@ def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, 
     """n_steps explicit Euler steps of the paper's (9)-(10) in place, as ``euler_coupled``
     (heat alone: w and work_w empty); the buffers swap roles each step."""
     bounds = op[17]
-    sourced = np.zeros(op[0].size, dtype=np.bool_)  # per call, not per step
-    for r in nb.prange(op[0].size):
+    # A rank-one table takes its steps two at a time (``_rank_one_steps``): its step is
+    # bounded by the bytes it moves, and the pair moves the fields once.  It reads the
+    # source only on the rows that have one, marked once per call, not per step.
+    rank_one = op[26] == BY_RANK_ONE
+    sourced = np.zeros(op[0].size if rank_one else 0, dtype=np.bool_)
+    for r in nb.prange(sourced.size):
         for t in range(op[1][r]):
             if source[op[0][r] + t] != 0.0:
                 sourced[r] = True
                 break
-    # A rank-one table takes its steps two at a time (``_rank_one_steps``): its step is
-    # bounded by the bytes it moves, and the pair moves the fields once.
-    rank_one = op[26] == BY_RANK_ONE
     pairs = n_steps // 2 if rank_one else 0
     single = n_steps - 2 * pairs
     for k in range(2 * pairs + single):

@@ -4,7 +4,7 @@ On the rectangular and staggered lattices every domain particle sees its neighbo
 the same offsets with the same weights, so L is one small table of (offset, weight) per
 kind of row, applied row by row to the fields as the geometry stores them
 (``geometry.Lattice``); away from the edges, as a product of one factor per axis where
-the table is one (``_rank_one``: the scenes' Gaussian), else by the table's symmetry
+the table is one (``_rank_one``: the Gaussian's at h = spacing), else by the table's symmetry
 (``_classes``) where that halves the arithmetic of one product per offset. What lies
 beyond the domain is padding: held particles read as zero (their value in the engine's
 variables), mirror images as their carrier's value times their edge's sign. Both enter
@@ -170,6 +170,8 @@ class Stencil(LinearOperator):
         """The same stencil summed another way (``loops.BY_OFFSET``, ``BY_SYMMETRY`` or, for a
         table of rank one, ``BY_RANK_ONE``): the same operator to round-off, for comparing them."""
         args = self.loop_args
+        if how not in (loops.BY_OFFSET, loops.BY_SYMMETRY, loops.BY_RANK_ONE):
+            raise ValueError(f"no way of summing numbered {how}")
         if how == loops.BY_RANK_ONE and not args[27].any():
             raise ValueError("this stencil's table is not of rank one")
         return replace(self, loop_args=args[:26] + (np.int64(how),) + args[27:])
@@ -242,29 +244,34 @@ def _by_symmetry(tab: Table, taps: np.ndarray, weights: np.ndarray) -> bool:
     return symmetric <= SYMMETRY_SHARE * 2 * tab.dx.shape[1]
 
 
+#: How far from a product a table may be and still be summed as one: the Gaussian's
+#: entries come from exp(-q^2) at each offset's distance, a product of exp(-qx^2)
+#: exp(-qy^2) to round-off.
+RANK_ONE_TOLERANCE = 1e-13
+
+
 def _rank_one(tab: Table) -> np.ndarray | None:
     """(a0, a1, a2, d - a0^2) where the table is the full five-by-five square of rank one,
-    w(dx, dy) = a_|dx| a_|dy| with the centre left out: the Gaussian at the scenes' ratio of
-    1, whose weight is a product of one factor per axis.  Then L f = sum_dx a_|dx| V(x + dx)
-    + (d - a0^2) f, V = sum_dy a_|dy| f(row + dy): two passes of five taps, a third of the
-    products of the sum by symmetry.  None for every other table."""
-    if tab.dx.shape[0] != 1 or tab.dx.shape[1] != 24 or np.abs(tab.dx).max() != 2 or np.abs(tab.dy).max() != 2:
+    w(dx, dy) = a_|dx| a_|dy| with the centre left out, as the Gaussian's at h = spacing,
+    whose weight is a product of one factor per axis.  Then L f = sum_dx a_|dx| V(x + dx)
+    + (d - a0^2) f, V = sum_dy a_|dy| f(row + dy): two passes of five taps.  None for every
+    other table."""
+    reach = loops.RANK_ONE_REACH
+    side = 2 * reach + 1
+    if (tab.dx.shape[0] != 1 or tab.dx.shape[1] != side**2 - 1 or np.abs(tab.dx).max() != reach
+            or np.abs(tab.dy).max() != reach):
         return None
-    square = np.zeros((5, 5))
-    square[tab.dy[0] + 2, tab.dx[0] + 2] = tab.weight[0]
-    a0 = square[2, 3] / np.sqrt(square[3, 3])
-    a = np.array([a0, square[2, 3] / a0, square[2, 4] / a0])
-    full = a[np.abs(np.arange(-2, 3))]
+    square = np.zeros((side, side))
+    square[tab.dy[0] + reach, tab.dx[0] + reach] = tab.weight[0]
+    a0 = square[reach, reach + 1] / np.sqrt(square[reach + 1, reach + 1])
+    a = square[reach, reach:] / a0
+    a[0] = a0
+    full = a[np.abs(np.arange(-reach, reach + 1))]
     product = np.outer(full, full)
-    product[2, 2] = 0.0
-    if np.max(np.abs(product - square)) > RANK_ONE_TOLERANCE * np.max(square):
+    product[reach, reach] = 0.0
+    if not np.max(np.abs(product - square)) <= RANK_ONE_TOLERANCE * np.max(square):  # a NaN is not a product
         return None
     return np.append(a, tab.diagonal[0] - a0**2)
-
-
-#: How far from a product the table may be and still be summed as one: its entries come
-#: from exp(-q^2) at each offset's distance, a product of exp(-qx^2) exp(-qy^2) to round-off.
-RANK_ONE_TOLERANCE = 1e-13
 
 
 def _fast_rows(lat: Lattice, start: np.ndarray, source_row: np.ndarray, source_sign: np.ndarray,
@@ -306,9 +313,10 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
                direct: np.ndarray) -> tuple:
     """The stencil as the loops read it: the lattice's rows, the table, each row's segments
     (``loops.stencil_segments``), the fast kernel's classes and runs (``_classes``,
-    ``_fast_rows``), the chunks of rows and their scratch, and the terms of the particles
-    outside the fast runs (``loops.stencil_edges``), worked out here, with the rest of the
-    set-up."""
+    ``_fast_rows``), the chunks of rows and their scratch, the terms of the particles
+    outside the fast runs (``loops.stencil_edges``), the tile, how the fast runs are summed
+    (with a rank-one table's factors) and the farthest any row reads from itself, worked
+    out here, with the rest of the set-up."""
     start = np.concatenate([[0], np.cumsum(lat.row_length)[:-1]]).astype(np.uint64)
     kind = lat.row_y % 2 if lat.staggered else np.zeros_like(lat.row_y)
     most = (source_row.shape[1] - 1) // 2
@@ -327,8 +335,9 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
     else:
         how = loops.BY_SYMMETRY if _by_symmetry(tab, taps, weights) else loops.BY_OFFSET
         factors = np.zeros(4)
-    # Offset by offset and by rank one, a row's passes stream whole rows best (their few
-    # rows of both fields stay in the core's second cache): a tile is the whole row.
+    # Offset by offset and by rank one, a row's passes stream whole rows at least as well
+    # as tiles, and better on the largest lattices (their few rows of both fields stay in
+    # the core's second cache; docs/measurements.md): a tile is the whole row.
     tile = TILE if how == loops.BY_SYMMETRY else max(1, int(lat.row_length.max()))
     valid = source_row >= 0
     lag = np.abs(source_row - np.arange(source_row.shape[0])[:, None])[valid].max() if valid.any() else 0
