@@ -356,6 +356,19 @@ def _edge_sum(op, e, d, field):
 
 
 @nb.njit(inline="always")
+def _edge_sums(op, e, d, theta, w):
+    """``_edge_sum`` of both fields in one pass over the particle's terms, which they share
+    (the same sums, in the same order)."""
+    i, ptr, col, val = op[21][e], op[22], op[23], op[24]
+    lt, lw = d * theta[i], d * w[i]
+    for q in range(ptr[e], ptr[e + 1]):
+        j, v = col[q], val[q]
+        lt += v * theta[j]
+        lw += v * w[j]
+    return lt, lw
+
+
+@nb.njit(inline="always")
 def _axpy8(out, o, field, p0, p1, p2, p3, p4, p5, p6, p7, c0, c1, c2, c3, c4, c5, c6, c7, m):
     for t in range(m):
         out[o + t] += (((c0 * field[p0 + t] + c1 * field[p1 + t]) + (c2 * field[p2 + t] + c3 * field[p3 + t]))
@@ -407,12 +420,19 @@ def _across(a0, a1, a2, d, g, c, f):
 
 
 @nb.njit(inline="always")
+def _tile_columns(op, r, tile):
+    """The columns (first, end) of row r's fast run that lie in lattice columns [tile,
+    tile + the tile width); first >= end where none do."""
+    x0 = op[2][r]
+    return max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + op[25] - x0)
+
+
+@nb.njit(inline="always")
 def _row_fast(op, r, field, out, g, tile):
     """out = L field on the columns of lattice row r's fast run that lie in lattice
     columns [tile, tile + the tile width), summed as entry 26 says, ``g`` the task's
     scratch; returns those columns (first, end) within the row."""
-    x0 = op[2][r]
-    lo, hi = max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + op[25] - x0)
+    lo, hi = _tile_columns(op, r, tile)
     if lo < hi and op[26] == BY_OFFSET:
         _by_offset(op, r, field, out, lo, hi)
     elif lo < hi and op[26] == BY_RANK_ONE:
@@ -516,8 +536,7 @@ def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, 
     down the columns land in the scratch, and each particle's L is used as it is formed
     (the same values as applying L, then updating).  A row with no source (``sourced``
     false) does not read the source array."""
-    x0 = op[2][r]
-    lo, hi = max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + op[25] - x0)
+    lo, hi = _tile_columns(op, r, tile)
     if lo >= hi:
         return
     a0, a1, a2, d = op[27][0], op[27][1], op[27][2], op[27][3]
@@ -553,18 +572,21 @@ def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, 
 
 @nb.njit(inline="always")
 def _row_step(op, c, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w):
-    """One explicit Euler step of lattice row r alone, for a rank-one table: its edges
-    (``_row_edges``' terms, each particle updated as its L is formed: the same bits),
-    then its fast run tile by tile (``_rank_one_update``)."""
+    """One explicit Euler step of lattice row r alone, for a rank-one table: its fast run
+    tile by tile (``_rank_one_update``), then its edges (``_row_edges``' terms, each
+    particle updated as its L is formed: the same bits).  The fast run goes first: it
+    streams the rows both read, whose ends the edges' scattered loads then find in cache."""
+    for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
+        _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w)
     d = op[9][op[3][r]]
     for e in range(op[20][r], op[20][r + 1]):
         i = op[21][e]
-        lt = _edge_sum(op, e, d, theta)
-        out_theta[i] = theta[i] + dt * (lam * lt + source[i])
-        if w.size != 0:
-            out_w[i] = w[i] + dt * (d_t * lt + d_w * _edge_sum(op, e, d, w))
-    for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
-        _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w)
+        if w.size == 0:
+            out_theta[i] = theta[i] + dt * (lam * _edge_sum(op, e, d, theta) + source[i])
+        else:
+            lt, lw = _edge_sums(op, e, d, theta, w)
+            out_theta[i] = theta[i] + dt * (lam * lt + source[i])
+            out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
 
 
 @nb.njit(inline="always")
