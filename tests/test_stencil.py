@@ -167,7 +167,7 @@ def test_neither_the_tiles_nor_the_chunks_change_a_bit(arrangement, how, monkeyp
     for threads in (1, 3, 64):
         monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", threads)
         variants.append(build(p, "gaussian", 1.0, path="stencil").with_sum(how))
-    assert variants[-1].loop_args[17].size == 65
+    assert variants[-1].loop_args[loops.CHUNKS].size == 65
     for op in variants:
         for one, other in zip(reference, _applied_and_stepped(op)):
             np.testing.assert_array_equal(one, other)
@@ -183,9 +183,9 @@ def test_two_steps_at_a_time_give_the_bits_of_one_at_a_time(chunks, monkeypatch)
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", chunks)
     for arrangement in ("rectangular", *EDGES, WIDE):
         op = build(lattice(arrangement, "gaussian", 1.0, spacing=0.05), "gaussian", 1.0, path="stencil")
-        assert op.loop_args[26] == loops.BY_RANK_ONE and op.loop_args[17].size == chunks + 1
-        assert op.loop_args[28] == 2  # the table reaches two rows, images included
-        longer = replace(op, loop_args=op.loop_args[:28] + (np.int64(3),))
+        assert op.loop_args[loops.SUM] == loops.BY_RANK_ONE and op.loop_args[loops.CHUNKS].size == chunks + 1
+        assert op.loop_args[loops.LAG] == 2  # the table reaches two rows, images included
+        longer = replace(op, loop_args=op.loop_args[:loops.LAG] + (np.int64(3),))
         n = op.size
         rng = np.random.default_rng(5)
         th0, w0 = rng.random(n), rng.random(n)
@@ -214,7 +214,7 @@ def test_each_table_is_summed_the_cheapest_way_and_every_way_agrees():
         for kernel, ratio in CASES:
             for corrected in (False, True):
                 op = build(lattice(arrangement, kernel, ratio), kernel, ratio, corrected=corrected, path="stencil")
-                chosen[arrangement, kernel, ratio, corrected] = int(op.loop_args[26])
+                chosen[arrangement, kernel, ratio, corrected] = int(op.loop_args[loops.SUM])
     rank_one = {key for key, how in chosen.items() if how == loops.BY_RANK_ONE}
     assert rank_one == {(a, "gaussian", 1.0, c) for a in ("rectangular", "mixed edges") for c in (False, True)}
     assert chosen["staggered", "gaussian", 1.0, False] == chosen["rectangular", "gaussian", 0.9, False] == loops.BY_OFFSET

@@ -219,29 +219,34 @@ def lanczos_step(indptr, indices, weights, diagonal, sqrt_volume, v, v_prev, bet
 
 # -- the stencil on one lattice row ----------------------------------------------------
 #
-# The stencil tuple (``stencil.Stencil.loop_args``):
-#   0 row_start, 1 row_length (uint64, rows): each lattice row's first particle and count;
-#   2 row_x0 (int64): its first lattice column; 3 row_kind (int64): which table it uses
-#     (the odd rows of a staggered lattice see their neighbours from the other side);
-#   4 source_row (int64, rows x dy): the domain row that offset dy of a row reads, -1 for
-#     none (held: zero); 5 source_sign: the sign it carries (an image row: its edge's);
-#   6 offset_dx, 7 offset_dy (int64, kinds x offsets): each offset's column shift and the
-#     column of 4/5 that holds its row; 8 weight (kinds x offsets): V_j c_ij;
-#   9 diagonal (kinds): -sum of the weights; 10 edge (2): the sign of the images beyond
-#     a row's first and last columns, 0 where beyond is held;
-#   11-12 (``stencil_segments``): each row's segment of each offset, which depends on
-#     the lattice alone;
-#   13-16 (``stencil._fast_rows``, ``stencil._classes``): each row's fast run and its row
-#     pairs' rows, each kind's weights by column class and row pair and its classes' taps;
-#   17 chunk bounds (int64, chunks + 1): the rows each parallel task takes; 18 scratch
-#     (chunks x classes * longest row): each task's G, or a rank-one table's column sums
-#     of both fields, one in each half; 19 each chunk's lattice columns,
-#     which its tiles cover; 20-24 (``stencil_edges``): the particles outside the fast
-#     runs and their terms; 25 the tile width, lattice columns (``stencil.TILE``);
-#     26 how the fast run is summed: BY_OFFSET (``_by_offset``), BY_SYMMETRY (``_sums``,
-#     ``_taps``) or BY_RANK_ONE (``_columns``, ``_across``); 27 the rank-one table's
-#     factors a0, a1, a2 and its centre's share d - a0^2 (``stencil._rank_one``), else 0;
-#   28 the lag: the farthest any row reads from itself, in rows (``_rank_one_steps``).
+# The stencil tuple (``stencil.Stencil.loop_args``), its entries by the names below.
+#: Each lattice row's first particle and count (uint64, rows), its first lattice column
+#: and which table it uses (int64; the odd rows of a staggered lattice see their
+#: neighbours from the other side).
+ROW_START, ROW_LENGTH, ROW_X0, ROW_KIND = 0, 1, 2, 3
+#: The domain row that offset dy of a row reads, -1 for none (held: zero), and the sign it
+#: carries (an image row: its edge's) (rows x dy).
+SOURCE_ROW, SOURCE_SIGN = 4, 5
+#: Each offset's column shift and the column of SOURCE_ROW that holds its row (int64,
+#: kinds x offsets); its weight V_j c_ij; each kind's diagonal, -sum of the weights; the
+#: sign of the images beyond a row's first and last columns, 0 where beyond is held (2).
+OFFSET_DX, OFFSET_DY, WEIGHT, DIAGONAL, EDGE_SIGN = 6, 7, 8, 9, 10
+#: Each row's segment of each offset, which depends on the lattice alone (``stencil_segments``).
+COEFFICIENT, SEGMENT = 11, 12
+#: Each row's fast run and its row pairs' rows, each kind's weights by column class and row
+#: pair, and its classes' taps (``stencil._fast_rows``, ``stencil._classes``).
+RUN, ROW_PAIRS, CLASS_WEIGHT, TAPS = 13, 14, 15, 16
+#: The rows each parallel task takes (int64, chunks + 1); each task's scratch (chunks x
+#: classes * longest row: its G, or a rank-one table's column sums of both fields, one in
+#: each half); each chunk's lattice columns, which its tiles cover.
+CHUNKS, SCRATCH, CHUNK_COLUMNS = 17, 18, 19
+#: The particles outside the fast runs and their terms (``stencil_edges``).
+EDGE_ROWS, EDGE_PARTICLE, EDGE_TERMS, EDGE_COLUMN, EDGE_VALUE = 20, 21, 22, 23, 24
+#: The tile width in lattice columns (``stencil.TILE``); how the fast run is summed
+#: (BY_OFFSET, BY_SYMMETRY or BY_RANK_ONE, below); the rank-one table's factors a0, a1,
+#: a2 and its centre's share d - a0^2 (``stencil._rank_one``), else 0; the lag, the
+#: farthest any row reads from itself, in rows (``_rank_one_steps``).
+TILE_WIDTH, SUM, FACTORS, LAG = 25, 26, 27, 28
 #
 # Where every row the stencil reads is a lattice row holding the columns it needs (all but
 # the rows and columns next to an edge), a row is summed the cheapest way its table
@@ -270,24 +275,24 @@ def _segment(op, r, kind, k, n):
     end column whose source lies inside its row, that row's first particle, its length,
     the column shift).  No source row: coefficient 0 over the whole row, reading the row
     itself."""
-    g = op[7][kind, k]
-    r2 = op[4][r, g]
-    start = np.int64(op[0][r])
+    g = op[OFFSET_DY][kind, k]
+    r2 = op[SOURCE_ROW][r, g]
+    start = np.int64(op[ROW_START][r])
     if r2 < 0:
         return 0.0, start, np.int64(0), n, start, n, np.int64(0)
-    first = np.int64(op[0][r2])
-    length = np.int64(op[1][r2])
-    shift = op[2][r] + op[6][kind, k] - op[2][r2]
+    first = np.int64(op[ROW_START][r2])
+    length = np.int64(op[ROW_LENGTH][r2])
+    shift = op[ROW_X0][r] + op[OFFSET_DX][kind, k] - op[ROW_X0][r2]
     a = min(max(np.int64(0), -shift), n)
     b = max(min(n, length - shift), a)
-    return op[5][r, g] * op[8][kind, k], first + shift, a, b, first, length, shift
+    return op[SOURCE_SIGN][r, g] * op[WEIGHT][kind, k], first + shift, a, b, first, length, shift
 
 
 @nb.njit(inline="always")
 def _stored_segment(op, r, k):
     """``_segment`` of offset k of row r, as ``stencil_segments`` stored it."""
-    seg = op[12]
-    return (op[11][r, k], seg[r, k, 0], seg[r, k, 1], seg[r, k, 2], seg[r, k, 3], seg[r, k, 4],
+    seg = op[SEGMENT]
+    return (op[COEFFICIENT][r, k], seg[r, k, 0], seg[r, k, 1], seg[r, k, 2], seg[r, k, 3], seg[r, k, 4],
             seg[r, k, 5])
 
 
@@ -295,7 +300,7 @@ def _stored_segment(op, r, k):
 def _sums(op, r, kind, field, g, width, low, m, jb, eb):
     """G_j (=, or += after the first block of pairs) sum_e W_je (f(row + e) + f(row - e))
     for classes jb .. jb + 2 and row pairs eb .. eb + 2, over m columns from ``low``."""
-    base, w = op[14], op[15]
+    base, w = op[ROW_PAIRS], op[CLASS_WEIGHT]
     p0, q0 = np.uint64(base[r, eb, 0] + low), np.uint64(base[r, eb, 1] + low)
     p1, q1 = np.uint64(base[r, eb + 1, 0] + low), np.uint64(base[r, eb + 1, 1] + low)
     p2, q2 = np.uint64(base[r, eb + 2, 0] + low), np.uint64(base[r, eb + 2, 1] + low)
@@ -321,8 +326,8 @@ def _sums(op, r, kind, field, g, width, low, m, jb, eb):
 def _taps(op, r, kind, out, g, width, lo, m, jb):
     """out (=, or += after the first block) sum_c G_c(x + a_c) + G_c(x + b_c) for classes
     jb .. jb + 2, over m columns from ``lo``."""
-    taps = op[16]
-    o = op[0][r] + np.uint64(lo)
+    taps = op[TAPS]
+    o = op[ROW_START][r] + np.uint64(lo)
     a0, b0 = np.uint64(jb * width + taps[kind, jb, 0] + lo), np.uint64(jb * width + taps[kind, jb, 1] + lo)
     a1 = np.uint64((jb + 1) * width + taps[kind, jb + 1, 0] + lo)
     b1 = np.uint64((jb + 1) * width + taps[kind, jb + 1, 1] + lo)
@@ -340,15 +345,15 @@ def _taps(op, r, kind, out, g, width, lo, m, jb):
 def _row_edges(op, r, field, out):
     """out = L field on lattice row r outside its fast run: each such particle's terms,
     listed at set-up (``stencil_edges``) in the order of the offsets, images included."""
-    d = op[9][op[3][r]]
-    for e in range(op[20][r], op[20][r + 1]):
-        out[op[21][e]] = _edge_sum(op, e, d, field)
+    d = op[DIAGONAL][op[ROW_KIND][r]]
+    for e in range(op[EDGE_ROWS][r], op[EDGE_ROWS][r + 1]):
+        out[op[EDGE_PARTICLE][e]] = _edge_sum(op, e, d, field)
 
 
 @nb.njit(inline="always")
 def _edge_sum(op, e, d, field):
     """L field at the edge particle e of the set-up's list (``stencil_edges``)."""
-    i, ptr, col, val = op[21][e], op[22], op[23], op[24]
+    i, ptr, col, val = op[EDGE_PARTICLE][e], op[EDGE_TERMS], op[EDGE_COLUMN], op[EDGE_VALUE]
     acc = d * field[i]
     for q in range(ptr[e], ptr[e + 1]):
         acc += val[q] * field[col[q]]
@@ -359,7 +364,7 @@ def _edge_sum(op, e, d, field):
 def _edge_sums(op, e, d, theta, w):
     """``_edge_sum`` of both fields in one pass over the particle's terms, which they share
     (the same sums, in the same order)."""
-    i, ptr, col, val = op[21][e], op[22], op[23], op[24]
+    i, ptr, col, val = op[EDGE_PARTICLE][e], op[EDGE_TERMS], op[EDGE_COLUMN], op[EDGE_VALUE]
     lt, lw = d * theta[i], d * w[i]
     for q in range(ptr[e], ptr[e + 1]):
         j, v = col[q], val[q]
@@ -379,12 +384,12 @@ def _axpy8(out, o, field, p0, p1, p2, p3, p4, p5, p6, p7, c0, c1, c2, c3, c4, c5
 def _by_offset(op, r, field, out, lo, hi):
     """out = L field on columns [lo, hi) of row r's fast run, one product per offset, eight
     offsets to a pass: for the tables whose symmetry saves too little (``stencil._classes``)."""
-    start = op[0][r] + np.uint64(lo)
+    start = op[ROW_START][r] + np.uint64(lo)
     m = np.uint64(hi - lo)
-    d = op[9][op[3][r]]
+    d = op[DIAGONAL][op[ROW_KIND][r]]
     for t in range(m):
         out[start + t] = d * field[start + t]
-    c, seg = op[11], op[12]
+    c, seg = op[COEFFICIENT], op[SEGMENT]
     k = 0
     while k + 8 <= c.shape[1]:
         _axpy8(out, start, field, np.uint64(seg[r, k, 0] + lo), np.uint64(seg[r, k + 1, 0] + lo),
@@ -403,7 +408,7 @@ def _by_offset(op, r, field, out, lo, hi):
 def _columns(op, r, field, g, at, low, m):
     """g[at + x] = sum_dy a_|dy| f(row + dy, x) for m columns x from ``low``: the rank-one
     table's pass down the columns of row r, from its row pairs' rows."""
-    base, a = op[14], op[27]
+    base, a = op[ROW_PAIRS], op[FACTORS]
     p0 = np.uint64(base[r, 0, 0] + low)
     p1, q1 = np.uint64(base[r, 1, 0] + low), np.uint64(base[r, 1, 1] + low)
     p2, q2 = np.uint64(base[r, 2, 0] + low), np.uint64(base[r, 2, 1] + low)
@@ -423,30 +428,30 @@ def _across(a0, a1, a2, d, g, c, f):
 def _tile_columns(op, r, tile):
     """The columns (first, end) of row r's fast run that lie in lattice columns [tile,
     tile + the tile width); first >= end where none do."""
-    x0 = op[2][r]
-    return max(op[13][r, 0], tile - x0), min(op[13][r, 1], tile + op[25] - x0)
+    x0 = op[ROW_X0][r]
+    return max(op[RUN][r, 0], tile - x0), min(op[RUN][r, 1], tile + op[TILE_WIDTH] - x0)
 
 
 @nb.njit(inline="always")
 def _row_fast(op, r, field, out, g, tile):
     """out = L field on the columns of lattice row r's fast run that lie in lattice
-    columns [tile, tile + the tile width), summed as entry 26 says, ``g`` the task's
+    columns [tile, tile + the tile width), summed as entry SUM says, ``g`` the task's
     scratch; returns those columns (first, end) within the row."""
     lo, hi = _tile_columns(op, r, tile)
-    if lo < hi and op[26] == BY_OFFSET:
+    if lo < hi and op[SUM] == BY_OFFSET:
         _by_offset(op, r, field, out, lo, hi)
-    elif lo < hi and op[26] == BY_RANK_ONE:
+    elif lo < hi and op[SUM] == BY_RANK_ONE:
         _columns(op, r, field, g, _ZERO, lo - RANK_ONE_REACH, np.uint64(hi - lo + 2 * RANK_ONE_REACH))
-        a = op[27]
-        start = op[0][r]
+        a = op[FACTORS]
+        start = op[ROW_START][r]
         for t in range(np.uint64(lo), np.uint64(hi)):
             out[start + t] = _across(a[0], a[1], a[2], a[3], g, t, field[start + t])
     elif lo < hi:
-        kind = op[3][r]
-        classes, pairs = op[15].shape[1], op[15].shape[2]
+        kind = op[ROW_KIND][r]
+        classes, pairs = op[CLASS_WEIGHT].shape[1], op[CLASS_WEIGHT].shape[2]
         width = g.size // classes
-        low = lo + (op[13][r, 2] - op[13][r, 0])
-        span = np.uint64(hi + (op[13][r, 3] - op[13][r, 1]) - low)
+        low = lo + (op[RUN][r, 2] - op[RUN][r, 0])
+        span = np.uint64(hi + (op[RUN][r, 3] - op[RUN][r, 1]) - low)
         for jb in range(0, classes, BLOCK):
             for eb in range(0, pairs, BLOCK):
                 _sums(op, r, kind, field, g, width, low, span, jb, eb)
@@ -459,7 +464,7 @@ def _row_fast(op, r, field, out, g, tile):
 #: code is written out for it); ``stencil._classes`` pads its tables to whole blocks.
 BLOCK = 3
 
-#: How a row's fast run is summed (the stencil tuple's entry 26).
+#: How a row's fast run is summed (the stencil tuple's entry SUM).
 BY_OFFSET, BY_SYMMETRY, BY_RANK_ONE = 0, 1, 2
 #: A rank-one table's reach in rows and columns: its taps are written out for a
 #: five-by-five square (``_columns``, ``_across``; ``stencil._rank_one``).
@@ -472,13 +477,13 @@ def stencil_segments(op):
     column 0's source, first and end column inside the source row, that row's first
     particle, its length and the column shift), from which the set-up lists every term
     (``_source``)."""
-    rows_total = op[0].size
-    count = op[8].shape[1]
+    rows_total = op[ROW_START].size
+    count = op[WEIGHT].shape[1]
     coefficient = np.zeros((rows_total, count))
     segment = np.zeros((rows_total, count, 6), dtype=np.int64)
     for r in range(rows_total):
-        kind = op[3][r]
-        n = np.int64(op[1][r])
+        kind = op[ROW_KIND][r]
+        n = np.int64(op[ROW_LENGTH][r])
         for k in range(count):
             c, base, a, b, first, length, shift = _segment(op, r, kind, k, n)
             coefficient[r, k] = c
@@ -497,18 +502,18 @@ def stencil_segments(op):
 @nb.njit(parallel=True, cache=True)
 def stencil_apply(op, field, out):
     """out = L field."""
-    for c in nb.prange(op[17].size - 1):
-        _stencil_chunk(op, c, op[18][c], field, out)
+    for c in nb.prange(op[CHUNKS].size - 1):
+        _stencil_chunk(op, c, op[SCRATCH][c], field, out)
 
 
 @nb.njit(inline="always")
 def _stencil_chunk(op, c, g, field, out):
     """out = L field on chunk c's rows: their edges, then their fast runs tile by tile,
     ``g`` the chunk's scratch."""
-    rows = range(op[17][c], op[17][c + 1])
+    rows = range(op[CHUNKS][c], op[CHUNKS][c + 1])
     for r in rows:
         _row_edges(op, r, field, out)
-    for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
+    for tile in range(op[CHUNK_COLUMNS][c, 0], op[CHUNK_COLUMNS][c, 1], op[TILE_WIDTH]):
         for r in rows:
             _row_fast(op, r, field, out, g, tile)
 
@@ -517,7 +522,7 @@ def _stencil_chunk(op, c, g, field, out):
 def _update(op, r, first, end, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w):
     """The explicit Euler update of columns [first, end) of row r, whose L the outputs
     hold, in place."""
-    start = op[0][r]
+    start = op[ROW_START][r]
     if w.size == 0:
         for t in range(np.uint64(first), np.uint64(end)):
             i = start + t
@@ -539,8 +544,8 @@ def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, 
     lo, hi = _tile_columns(op, r, tile)
     if lo >= hi:
         return
-    a0, a1, a2, d = op[27][0], op[27][1], op[27][2], op[27][3]
-    start = op[0][r]
+    a0, a1, a2, d = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2], op[FACTORS][3]
+    start = op[ROW_START][r]
     other = np.uint64(g.size // 2)  # w's columns: a row of any length fits in half the scratch
     _columns(op, r, theta, g, _ZERO, lo - RANK_ONE_REACH, np.uint64(hi - lo + 2 * RANK_ONE_REACH))
     if w.size == 0 and sourced:
@@ -576,11 +581,11 @@ def _row_step(op, c, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out_the
     tile by tile (``_rank_one_update``), then its edges (``_row_edges``' terms, each
     particle updated as its L is formed: the same bits).  The fast run goes first: it
     streams the rows both read, whose ends the edges' scattered loads then find in cache."""
-    for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
+    for tile in range(op[CHUNK_COLUMNS][c, 0], op[CHUNK_COLUMNS][c, 1], op[TILE_WIDTH]):
         _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w)
-    d = op[9][op[3][r]]
-    for e in range(op[20][r], op[20][r + 1]):
-        i = op[21][e]
+    d = op[DIAGONAL][op[ROW_KIND][r]]
+    for e in range(op[EDGE_ROWS][r], op[EDGE_ROWS][r + 1]):
+        i = op[EDGE_PARTICLE][e]
         if w.size == 0:
             out_theta[i] = theta[i] + dt * (lam * _edge_sum(op, e, d, theta) + source[i])
         else:
@@ -598,7 +603,7 @@ def _rank_one_steps(op, c, mode, g, lam, d_w, d_t, source, sourced, dt, theta, w
     within ``lag`` the first has just written and whose own first step no later row
     needs.  The rows within ``lag`` of the chunk's ends take their second step in a pass
     of their own (mode 2), after every chunk's first: the next chunk's rows read them."""
-    first, end, lag = op[17][c], op[17][c + 1], op[28]
+    first, end, lag = op[CHUNKS][c], op[CHUNKS][c + 1], op[LAG]
     count = 2 if mode == 1 else 1  # not a constant: the row's code is not copied per step
     for r in range(first, end):
         for s in range(count):
@@ -617,12 +622,12 @@ def _euler_chunk(op, c, g, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w
     then overwrites in place, tile by tile while they are in cache.  The fields take
     turns through one copy of each part of the row's code."""
     fields = 1 if w.size == 0 else 2
-    rows = range(op[17][c], op[17][c + 1])
+    rows = range(op[CHUNKS][c], op[CHUNKS][c + 1])
     for r in rows:
         for f in range(fields):
             field, out = (theta, out_theta) if f == 0 else (w, out_w)
             _row_edges(op, r, field, out)
-    for tile in range(op[19][c, 0], op[19][c, 1], op[25]):
+    for tile in range(op[CHUNK_COLUMNS][c, 0], op[CHUNK_COLUMNS][c, 1], op[TILE_WIDTH]):
         for r in rows:
             lo, hi = 0, 0
             for f in range(fields):
@@ -630,23 +635,23 @@ def _euler_chunk(op, c, g, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w
                 lo, hi = _row_fast(op, r, field, out, g, tile)
             _update(op, r, lo, hi, lam, d_w, d_t, source, dt, theta, w, out_theta, out_w)
     for r in rows:
-        _update(op, r, 0, op[13][r, 0], lam, d_w, d_t, source, dt, theta, w, out_theta, out_w)
-        _update(op, r, op[13][r, 1], op[1][r], lam, d_w, d_t, source, dt, theta, w, out_theta, out_w)
+        _update(op, r, 0, op[RUN][r, 0], lam, d_w, d_t, source, dt, theta, w, out_theta, out_w)
+        _update(op, r, op[RUN][r, 1], op[ROW_LENGTH][r], lam, d_w, d_t, source, dt, theta, w, out_theta, out_w)
 
 
 @nb.njit(parallel=True, cache=True)
 def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, work_w):
     """n_steps explicit Euler steps of the paper's (9)-(10) in place, as ``euler_coupled``
     (heat alone: w and work_w empty); the buffers swap roles each step."""
-    bounds = op[17]
+    bounds = op[CHUNKS]
     # A rank-one table takes its steps two at a time (``_rank_one_steps``): its step is
     # bounded by the bytes it moves, and the pair moves the fields once.  It reads the
     # source only on the rows that have one, marked once per call, not per step.
-    rank_one = op[26] == BY_RANK_ONE
-    sourced = np.zeros(op[0].size if rank_one else 0, dtype=np.bool_)
+    rank_one = op[SUM] == BY_RANK_ONE
+    sourced = np.zeros(op[ROW_START].size if rank_one else 0, dtype=np.bool_)
     for r in nb.prange(sourced.size):
-        for t in range(op[1][r]):
-            if source[op[0][r] + t] != 0.0:
+        for t in range(op[ROW_LENGTH][r]):
+            if source[op[ROW_START][r] + t] != 0.0:
                 sourced[r] = True
                 break
     pairs = n_steps // 2 if rank_one else 0
@@ -658,9 +663,9 @@ def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, 
         mode = 1 + k % 2 if half < 0 else 0
         for c in nb.prange(bounds.size - 1):  # one loop: each is a copy of the row's code
             if rank_one:
-                _rank_one_steps(op, c, mode, op[18][c], lam, d_w, d_t, source, sourced, dt, a_theta, a_w, b_theta, b_w)
+                _rank_one_steps(op, c, mode, op[SCRATCH][c], lam, d_w, d_t, source, sourced, dt, a_theta, a_w, b_theta, b_w)
             else:
-                _euler_chunk(op, c, op[18][c], lam, d_w, d_t, source, dt, a_theta, a_w, b_theta, b_w)
+                _euler_chunk(op, c, op[SCRATCH][c], lam, d_w, d_t, source, dt, a_theta, a_w, b_theta, b_w)
     if single % 2 == 1:
         theta[:] = work_theta
         w[:] = work_w
@@ -674,10 +679,10 @@ def stencil_lanczos_step(op, v, v_prev, beta, u):
     which saves two passes over the fields (a quarter of the spectral bound's set-up
     time) and still fixes every sum's order by the rows alone.
     """
-    rows, bounds = op[0].size, op[17]
+    rows, bounds = op[ROW_START].size, op[CHUNKS]
     partial = np.empty(rows)
     for c in nb.prange(bounds.size - 1):
-        _stencil_chunk(op, c, op[18][c], v, u)
+        _stencil_chunk(op, c, op[SCRATCH][c], v, u)
         for r in range(bounds[c], bounds[c + 1]):
             partial[r] = _row_update_dot(op, r, u, beta, v_prev, v)
     alpha = _in_order(partial)
@@ -689,7 +694,7 @@ def stencil_lanczos_step(op, v, v_prev, beta, u):
 @nb.njit(inline="always")
 def _row_update_dot(op, r, u, c, x, y):
     """u -= c x on lattice row r, then the row's sum of y u."""
-    first, n = op[0][r], op[1][r]
+    first, n = op[ROW_START][r], op[ROW_LENGTH][r]
     for t in range(n):
         u[first + t] -= c * x[first + t]
     return _row_dot(y, u, first, n)
@@ -727,10 +732,10 @@ def _source(op, r, k, t):
     if c == 0.0:
         return np.int64(-1), 0.0
     if t < a:
-        c *= op[10][0]
+        c *= op[EDGE_SIGN][0]
         return (first - 1 - (t + shift), c) if c != 0.0 else (np.int64(-1), 0.0)
     if t >= b:
-        c *= op[10][1]
+        c *= op[EDGE_SIGN][1]
         return (first + 2 * length - 1 - (t + shift), c) if c != 0.0 else (np.int64(-1), 0.0)
     return base + t, c
 
@@ -740,18 +745,18 @@ def stencil_triplets(op):
     """The stencil's off-diagonal terms as (row, column, value) triplets, one per particle
     and offset that reads a particle (a column may repeat; an image of the row's own
     particle gives its own row as column), for scipy to sum into a matrix."""
-    rows_total = op[0].size
-    count = op[8].shape[1]
+    rows_total = op[ROW_START].size
+    count = op[WEIGHT].shape[1]
     size = 0
     for r in range(rows_total):
-        size += np.int64(op[1][r]) * count
+        size += np.int64(op[ROW_LENGTH][r]) * count
     row = np.empty(size, dtype=np.int64)
     col = np.empty(size, dtype=np.int64)
     val = np.empty(size)
     m = 0
     for r in range(rows_total):
-        start = np.int64(op[0][r])
-        for t in range(np.int64(op[1][r])):
+        start = np.int64(op[ROW_START][r])
+        for t in range(np.int64(op[ROW_LENGTH][r])):
             for k in range(count):
                 j, c = _source(op, r, k, t)
                 if j >= 0:
@@ -766,11 +771,11 @@ def stencil_edges(op):
     row's particles (rows + 1), particle, first term of each particle, column, value),
     the terms in the order of the offsets, the coefficient with its signs, as the
     stencil reads them (``_source``)."""
-    rows_total = op[0].size
-    count = op[8].shape[1]
+    rows_total = op[ROW_START].size
+    count = op[WEIGHT].shape[1]
     total = 0
     for r in range(rows_total):
-        total += np.int64(op[1][r]) - (op[13][r, 1] - op[13][r, 0])
+        total += np.int64(op[ROW_LENGTH][r]) - (op[RUN][r, 1] - op[RUN][r, 0])
     row_ptr = np.zeros(rows_total + 1, dtype=np.uint64)
     particle = np.empty(total, dtype=np.uint64)
     ptr = np.zeros(total + 1, dtype=np.uint64)
@@ -779,9 +784,9 @@ def stencil_edges(op):
     e, q = 0, 0
     for r in range(rows_total):
         row_ptr[r] = e
-        start = np.int64(op[0][r])
-        lo, hi = op[13][r, 0], op[13][r, 1]
-        for t in range(np.int64(op[1][r])):
+        start = np.int64(op[ROW_START][r])
+        lo, hi = op[RUN][r, 0], op[RUN][r, 1]
+        for t in range(np.int64(op[ROW_LENGTH][r])):
             if lo <= t < hi:
                 continue
             particle[e], ptr[e] = start + t, q
@@ -804,14 +809,14 @@ def stencil_entries(op, direct):
     image; a particle whose every offset reads such rows inside their extent reads one
     distinct neighbour per offset, and only the others are counted one by one.
     """
-    rows_total = op[0].size
-    count = op[8].shape[1]
+    rows_total = op[ROW_START].size
+    count = op[WEIGHT].shape[1]
     seen = np.empty(count, dtype=np.int64)
     total = 0
     for r in range(rows_total):
-        kind = op[3][r]
-        n = np.int64(op[1][r])
-        start = np.int64(op[0][r])
+        kind = op[ROW_KIND][r]
+        n = np.int64(op[ROW_LENGTH][r])
+        start = np.int64(op[ROW_START][r])
         lo, hi, reading = np.int64(0), n, 0
         all_direct = True
         for k in range(count):
@@ -819,7 +824,7 @@ def stencil_entries(op, direct):
             if c != 0.0:
                 reading += 1
                 lo, hi = max(lo, a), min(hi, b)
-                all_direct = all_direct and direct[r, op[7][kind, k]]
+                all_direct = all_direct and direct[r, op[OFFSET_DY][kind, k]]
         if not all_direct:
             lo, hi = n, n
         hi = max(lo, hi)

@@ -147,7 +147,7 @@ class Stencil(LinearOperator):
     def particle_diagonal(self) -> np.ndarray:
         """The diagonal at every particle, 1/m^2 (without the images of itself)."""
         args = self.loop_args
-        return np.repeat(self.weights.diagonal[args[3]], self.lattice.row_length)
+        return np.repeat(self.weights.diagonal[args[loops.ROW_KIND]], self.lattice.row_length)
 
     def matrix(self) -> sp.csr_matrix:
         row, col, val = loops.stencil_triplets(self.loop_args)
@@ -164,7 +164,7 @@ class Stencil(LinearOperator):
     def with_tile(self, width: int) -> Stencil:
         """The same stencil going through its rows ``width`` columns at a time (same bits)."""
         args = self.loop_args
-        return replace(self, loop_args=args[:25] + (np.int64(width),) + args[26:])
+        return replace(self, loop_args=args[:loops.TILE_WIDTH] + (np.int64(width),) + args[loops.TILE_WIDTH + 1:])
 
     def with_sum(self, how: int) -> Stencil:
         """The same stencil summed another way (``loops.BY_OFFSET``, ``BY_SYMMETRY`` or, for a
@@ -172,9 +172,9 @@ class Stencil(LinearOperator):
         args = self.loop_args
         if how not in (loops.BY_OFFSET, loops.BY_SYMMETRY, loops.BY_RANK_ONE):
             raise ValueError(f"no way of summing numbered {how}")
-        if how == loops.BY_RANK_ONE and not args[27].any():
+        if how == loops.BY_RANK_ONE and not args[loops.FACTORS].any():
             raise ValueError("this stencil's table is not of rank one")
-        return replace(self, loop_args=args[:26] + (np.int64(how),) + args[27:])
+        return replace(self, loop_args=args[:loops.SUM] + (np.int64(how),) + args[loops.SUM + 1:])
 
     def stored_as(self, precision: str) -> Stencil:
         # float32 weights save the CSR path a quarter of the bytes it streams; the
@@ -341,7 +341,9 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
     tile = TILE if how == loops.BY_SYMMETRY else max(1, int(lat.row_length.max()))
     valid = source_row >= 0
     lag = np.abs(source_row - np.arange(source_row.shape[0])[:, None])[valid].max() if valid.any() else 0
-    return op + loops.stencil_edges(op) + (np.int64(tile), np.int64(how), factors, np.int64(lag))
+    op = op + loops.stencil_edges(op) + (np.int64(tile), np.int64(how), factors, np.int64(lag))
+    assert len(op) == loops.LAG + 1  # the entries as ``loops`` names them
+    return op
 
 
 def _columns(lat: Lattice, run: np.ndarray, bounds: np.ndarray) -> np.ndarray:

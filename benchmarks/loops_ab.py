@@ -1,0 +1,110 @@
+"""Two or more versions of the engine's loops, timed against each other in one process:
+``python benchmarks/loops_ab.py [--size 1e6] [--rounds 30] A/loops.py B/loops.py[:OPTION] ...``.
+
+Each file (``src/soilsph/engine/loops.py`` of some checkout, or an edited copy) is
+loaded as a module of its own, and its ``stencil_euler`` steps the benchmark's lattice
+(``bench.py``: the cylinder at R/10 on the rectangular lattice, grown to ``--size``
+particles), the stencil built by the installed soilsph.  The versions take turns round
+after round, so a slow spell of this shared machine falls on all of them, and the best
+and the median of each are printed, in million particle-steps per second on the threads
+numba has.  Then each takes the same ten steps from the same fields, and the largest
+differences from the first version are printed: 0 means the same bits.
+
+``:OPTION`` sets an LLVM option (``llvmlite.binding.set_option``) before that version
+compiles, and for every version after it: ``-force-vector-width=8``, for one.  The
+versions compile afresh (about half a minute each for the Euler loop): a cached loop
+would not see its option, and numba cannot reload a parallel loop of a module that is
+not importable by name.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def load(path: Path, name: str):
+    """``path`` as the module ``name``, its functions compiled on first call, uncached."""
+    import numba
+    from numba.core.caching import NullCache
+
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    for value in vars(module).values():
+        if isinstance(value, numba.core.registry.CPUDispatcher):
+            value._cache = NullCache()
+    return module
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("versions", nargs="+", help="loops.py files, each optionally :LLVM-OPTION")
+    parser.add_argument("--size", type=float, default=1e6, help="particles (default 1e6)")
+    parser.add_argument("--rounds", type=int, default=30, help="rounds of every version in turn (default 30)")
+    args = parser.parse_args(argv)
+    specs = [spec.partition(":") for spec in args.versions]
+    for path, _, _ in specs:
+        if not Path(path).is_file():
+            parser.exit(2, f"loops_ab: no such file: {path}\n")
+    if args.rounds < 1 or args.size < 1e3:
+        parser.exit(2, "loops_ab: --rounds must be at least 1 and --size at least 1e3\n")
+
+    import llvmlite.binding as llvm
+
+    import bench
+    from soilsph.engine.operator import build
+    from soilsph.run import build_system
+
+    sc = bench._scenario(int(args.size))
+    particles = sc.build_particles()
+    op = build(particles, *bench._kernel(sc), path="stencil")
+    system = build_system(sc, particles, op)
+    n = op.size
+    dt = 0.5 / op.gershgorin_bound() / system.thermal_diffusivity
+    coefficients = (system.thermal_diffusivity, system.moisture_diffusivity, system.thermal_moisture_diffusivity,
+                    system.source, dt)
+    steps = 20 if n < 5e6 else 6
+
+    def step(module, fields, count):
+        module.stencil_euler(op.loop_args, *coefficients, count, *fields)
+
+    versions = []
+    for k, (path, _, option) in enumerate(specs):
+        if option:
+            llvm.set_option("", option)
+        module = load(Path(path), f"loops_ab_{k}")
+        fields = bench._fields(n)
+        start = time.perf_counter()
+        step(module, fields, 2)
+        print(f"v{k} {path}{':' + option if option else ''}: compiled and ran in "
+              f"{time.perf_counter() - start:.1f} s", flush=True)
+        versions.append((module, fields, []))
+    for _ in range(args.rounds):
+        for module, fields, seconds in versions:
+            start = time.perf_counter()
+            step(module, fields, steps)
+            seconds.append(time.perf_counter() - start)
+    print(f"{n:,} particles, {steps} steps per timing, {args.rounds} rounds (M particle-steps/s):")
+    results = []
+    for k, (module, _, seconds) in enumerate(versions):
+        rate = n * steps / np.array(seconds) / 1e6
+        print(f"  v{k}: best {rate.max():.0f}, median {np.median(rate):.0f}")
+        fields = bench._fields(n)
+        step(module, fields, 10)
+        results.append(fields[:2])
+    for k in range(1, len(results)):
+        dtheta, dw = (np.abs(a - b).max() for a, b in zip(results[k], results[0]))
+        print(f"  v{k} against v0 after 10 steps: max |d theta| {dtheta:.2e}, max |d w| {dw:.2e}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
