@@ -2,25 +2,30 @@
 ``python benchmarks/loops_ab.py [--size 1e6] [--rounds 30] A/loops.py B/loops.py[:OPTION] ...``.
 
 Each file (``src/soilsph/engine/loops.py`` of some checkout, or an edited copy) is
-loaded as a module of its own, and its ``stencil_euler`` steps the benchmark's lattice
-(``bench.py``: the cylinder at R/10 on the rectangular lattice, grown to ``--size``
-particles), the stencil built by the installed soilsph.  The versions take turns round
-after round, so a slow spell of this shared machine falls on all of them, and the best
-and the median of each are printed, in million particle-steps per second on the threads
-numba has.  Then each takes the same ten steps from the same fields, and the largest
-differences from the first version are printed: 0 means the same bits.
+loaded as a module of its own, and its ``stencil_euler`` takes coupled explicit steps
+(heat and moisture) on the benchmark's lattice (``bench.py``: the cylinder at R/10 on the
+rectangular lattice, grown to ``--size`` particles), from the stencil tuple the installed
+soilsph builds: a version must read that tuple as it is.  The versions take turns round
+after round, the order reversed every other round, so a slow spell of this shared
+machine falls on all of them; the best and the median of each are printed, in million
+particle-steps per second on the threads numba has.  Then each takes the same ten steps
+from the same fields, and whether its bits are the first version's is printed, or else
+the largest differences.
 
 ``:OPTION`` sets an LLVM option (``llvmlite.binding.set_option``) before that version
-compiles, and for every version after it: ``-force-vector-width=8``, for one.  The
-versions compile afresh (about half a minute each for the Euler loop): a cached loop
-would not see its option, and numba cannot reload a parallel loop of a module that is
-not importable by name.
+compiles, and LLVM keeps it for every version after it (``-force-vector-width=8``, for
+one); each version's label lists the options in effect.  LLVM takes an option it does
+not know without a word: a misspelt one shows only as timings that did not change.  The versions compile afresh
+(about half a minute each for the Euler loop): a cached loop would not see its option,
+and numba (0.68) cannot reload a parallel loop of a module that is not importable by
+name, so each loaded dispatcher's cache is replaced by numba's null cache.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import math
 import sys
 import time
 from pathlib import Path
@@ -39,7 +44,7 @@ def load(path: Path, name: str):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     for value in vars(module).values():
-        if isinstance(value, numba.core.registry.CPUDispatcher):
+        if isinstance(value, numba.core.registry.CPUDispatcher) and hasattr(value, "_cache"):
             value._cache = NullCache()
     return module
 
@@ -51,11 +56,11 @@ def main(argv=None) -> int:
     parser.add_argument("--rounds", type=int, default=30, help="rounds of every version in turn (default 30)")
     args = parser.parse_args(argv)
     specs = [spec.partition(":") for spec in args.versions]
-    for path, _, _ in specs:
+    if args.rounds < 1 or not math.isfinite(args.size) or args.size < 1e3:
+        parser.exit(2, "loops_ab: --rounds must be at least 1 and --size a number of at least 1e3\n")
+    for path, _, option in specs:
         if not Path(path).is_file():
             parser.exit(2, f"loops_ab: no such file: {path}\n")
-    if args.rounds < 1 or args.size < 1e3:
-        parser.exit(2, "loops_ab: --rounds must be at least 1 and --size at least 1e3\n")
 
     import llvmlite.binding as llvm
 
@@ -63,12 +68,26 @@ def main(argv=None) -> int:
     from soilsph.engine.operator import build
     from soilsph.run import build_system
 
+    # Every file is loaded (not yet compiled) before the lattice is built: a broken one
+    # is refused at once.
+    modules = []
+    for k, (path, _, _) in enumerate(specs):
+        try:
+            modules.append(load(Path(path), f"loops_ab_{k}"))
+        except Exception as error:  # a user's file: whatever it raises, it is refused
+            parser.exit(2, f"loops_ab: cannot load {path}: {type(error).__name__}: {error}\n")
+        if not hasattr(modules[-1], "stencil_euler"):
+            parser.exit(2, f"loops_ab: {path} has no stencil_euler\n")
     sc = bench._scenario(int(args.size))
     particles = sc.build_particles()
     op = build(particles, *bench._kernel(sc), path="stencil")
     system = build_system(sc, particles, op)
+    for (path, _, _), module in zip(specs, modules):
+        if hasattr(module, "LAG") and module.LAG + 1 != len(op.loop_args):
+            parser.exit(2, f"loops_ab: {path} reads a stencil tuple of {module.LAG + 1} entries, "
+                           f"not the installed soilsph's {len(op.loop_args)}\n")
     n = op.size
-    dt = 0.5 / op.gershgorin_bound() / system.thermal_diffusivity
+    dt = 0.5 / op.gershgorin_bound() / system.largest_diffusivity
     coefficients = (system.thermal_diffusivity, system.moisture_diffusivity, system.thermal_moisture_diffusivity,
                     system.source, dt)
     steps = 20 if n < 5e6 else 6
@@ -76,19 +95,20 @@ def main(argv=None) -> int:
     def step(module, fields, count):
         module.stencil_euler(op.loop_args, *coefficients, count, *fields)
 
-    versions = []
+    versions, options = [], []
     for k, (path, _, option) in enumerate(specs):
         if option:
             llvm.set_option("", option)
-        module = load(Path(path), f"loops_ab_{k}")
+            options.append(option)
+        module = modules[k]
         fields = bench._fields(n)
         start = time.perf_counter()
         step(module, fields, 2)
-        print(f"v{k} {path}{':' + option if option else ''}: compiled and ran in "
+        print(f"v{k} {path} (LLVM options: {' '.join(options) or 'none'}): compiled and ran in "
               f"{time.perf_counter() - start:.1f} s", flush=True)
         versions.append((module, fields, []))
-    for _ in range(args.rounds):
-        for module, fields, seconds in versions:
+    for r in range(args.rounds):
+        for module, fields, seconds in versions[::-1] if r % 2 else versions:
             start = time.perf_counter()
             step(module, fields, steps)
             seconds.append(time.perf_counter() - start)
@@ -101,8 +121,12 @@ def main(argv=None) -> int:
         step(module, fields, 10)
         results.append(fields[:2])
     for k in range(1, len(results)):
-        dtheta, dw = (np.abs(a - b).max() for a, b in zip(results[k], results[0]))
-        print(f"  v{k} against v0 after 10 steps: max |d theta| {dtheta:.2e}, max |d w| {dw:.2e}")
+        pairs = list(zip(results[k], results[0]))
+        if all(np.array_equal(a.view(np.uint64), b.view(np.uint64)) for a, b in pairs):
+            print(f"  v{k} against v0 after 10 steps: the same bits")
+        else:
+            dtheta, dw = (np.abs(a - b).max() for a, b in pairs)
+            print(f"  v{k} against v0 after 10 steps: max |d theta| {dtheta:.2e}, max |d w| {dw:.2e}")
     return 0
 
 

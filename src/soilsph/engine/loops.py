@@ -230,18 +230,19 @@ SOURCE_ROW, SOURCE_SIGN = 4, 5
 #: Each offset's column shift and the column of SOURCE_ROW that holds its row (int64,
 #: kinds x offsets); its weight V_j c_ij; each kind's diagonal, -sum of the weights; the
 #: sign of the images beyond a row's first and last columns, 0 where beyond is held (2).
-OFFSET_DX, OFFSET_DY, WEIGHT, DIAGONAL, EDGE_SIGN = 6, 7, 8, 9, 10
-#: Each row's segment of each offset, which depends on the lattice alone (``stencil_segments``).
+OFFSET_DX, OFFSET_DY, WEIGHT, DIAGONAL, IMAGE_SIGN = 6, 7, 8, 9, 10
+#: Each row's coefficient of each offset (rows x offsets) and its segment (rows x offsets x
+#: 6, ``_segment``), which depend on the lattice alone (``stencil_segments``).
 COEFFICIENT, SEGMENT = 11, 12
 #: Each row's fast run and its row pairs' rows, each kind's weights by column class and row
 #: pair, and its classes' taps (``stencil._fast_rows``, ``stencil._classes``).
-RUN, ROW_PAIRS, CLASS_WEIGHT, TAPS = 13, 14, 15, 16
+RUN, ROW_PAIR_START, CLASS_WEIGHT, TAPS = 13, 14, 15, 16
 #: The rows each parallel task takes (int64, chunks + 1); each task's scratch (chunks x
 #: classes * longest row: its G, or a rank-one table's column sums of both fields, one in
 #: each half); each chunk's lattice columns, which its tiles cover.
 CHUNKS, SCRATCH, CHUNK_COLUMNS = 17, 18, 19
 #: The particles outside the fast runs and their terms (``stencil_edges``).
-EDGE_ROWS, EDGE_PARTICLE, EDGE_TERMS, EDGE_COLUMN, EDGE_VALUE = 20, 21, 22, 23, 24
+EDGE_ROW_START, EDGE_PARTICLE, EDGE_TERM_START, EDGE_COLUMN, EDGE_VALUE = 20, 21, 22, 23, 24
 #: The tile width in lattice columns (``stencil.TILE``); how the fast run is summed
 #: (BY_OFFSET, BY_SYMMETRY or BY_RANK_ONE, below); the rank-one table's factors a0, a1,
 #: a2 and its centre's share d - a0^2 (``stencil._rank_one``), else 0; the lag, the
@@ -300,7 +301,7 @@ def _stored_segment(op, r, k):
 def _sums(op, r, kind, field, g, width, low, m, jb, eb):
     """G_j (=, or += after the first block of pairs) sum_e W_je (f(row + e) + f(row - e))
     for classes jb .. jb + 2 and row pairs eb .. eb + 2, over m columns from ``low``."""
-    base, w = op[ROW_PAIRS], op[CLASS_WEIGHT]
+    base, w = op[ROW_PAIR_START], op[CLASS_WEIGHT]
     p0, q0 = np.uint64(base[r, eb, 0] + low), np.uint64(base[r, eb, 1] + low)
     p1, q1 = np.uint64(base[r, eb + 1, 0] + low), np.uint64(base[r, eb + 1, 1] + low)
     p2, q2 = np.uint64(base[r, eb + 2, 0] + low), np.uint64(base[r, eb + 2, 1] + low)
@@ -346,14 +347,14 @@ def _row_edges(op, r, field, out):
     """out = L field on lattice row r outside its fast run: each such particle's terms,
     listed at set-up (``stencil_edges``) in the order of the offsets, images included."""
     d = op[DIAGONAL][op[ROW_KIND][r]]
-    for e in range(op[EDGE_ROWS][r], op[EDGE_ROWS][r + 1]):
+    for e in range(op[EDGE_ROW_START][r], op[EDGE_ROW_START][r + 1]):
         out[op[EDGE_PARTICLE][e]] = _edge_sum(op, e, d, field)
 
 
 @nb.njit(inline="always")
 def _edge_sum(op, e, d, field):
     """L field at the edge particle e of the set-up's list (``stencil_edges``)."""
-    i, ptr, col, val = op[EDGE_PARTICLE][e], op[EDGE_TERMS], op[EDGE_COLUMN], op[EDGE_VALUE]
+    i, ptr, col, val = op[EDGE_PARTICLE][e], op[EDGE_TERM_START], op[EDGE_COLUMN], op[EDGE_VALUE]
     acc = d * field[i]
     for q in range(ptr[e], ptr[e + 1]):
         acc += val[q] * field[col[q]]
@@ -364,7 +365,7 @@ def _edge_sum(op, e, d, field):
 def _edge_sums(op, e, d, theta, w):
     """``_edge_sum`` of both fields in one pass over the particle's terms, which they share
     (the same sums, in the same order)."""
-    i, ptr, col, val = op[EDGE_PARTICLE][e], op[EDGE_TERMS], op[EDGE_COLUMN], op[EDGE_VALUE]
+    i, ptr, col, val = op[EDGE_PARTICLE][e], op[EDGE_TERM_START], op[EDGE_COLUMN], op[EDGE_VALUE]
     lt, lw = d * theta[i], d * w[i]
     for q in range(ptr[e], ptr[e + 1]):
         j, v = col[q], val[q]
@@ -408,7 +409,7 @@ def _by_offset(op, r, field, out, lo, hi):
 def _columns(op, r, field, g, at, low, m):
     """g[at + x] = sum_dy a_|dy| f(row + dy, x) for m columns x from ``low``: the rank-one
     table's pass down the columns of row r, from its row pairs' rows."""
-    base, a = op[ROW_PAIRS], op[FACTORS]
+    base, a = op[ROW_PAIR_START], op[FACTORS]
     p0 = np.uint64(base[r, 0, 0] + low)
     p1, q1 = np.uint64(base[r, 1, 0] + low), np.uint64(base[r, 1, 1] + low)
     p2, q2 = np.uint64(base[r, 2, 0] + low), np.uint64(base[r, 2, 1] + low)
@@ -435,7 +436,7 @@ def _tile_columns(op, r, tile):
 @nb.njit(inline="always")
 def _row_fast(op, r, field, out, g, tile):
     """out = L field on the columns of lattice row r's fast run that lie in lattice
-    columns [tile, tile + the tile width), summed as entry SUM says, ``g`` the task's
+    columns [tile, tile + the tile width), summed as ``op[SUM]`` says, ``g`` the task's
     scratch; returns those columns (first, end) within the row."""
     lo, hi = _tile_columns(op, r, tile)
     if lo < hi and op[SUM] == BY_OFFSET:
@@ -464,7 +465,7 @@ def _row_fast(op, r, field, out, g, tile):
 #: code is written out for it); ``stencil._classes`` pads its tables to whole blocks.
 BLOCK = 3
 
-#: How a row's fast run is summed (the stencil tuple's entry SUM).
+#: How a row's fast run is summed (``op[SUM]``).
 BY_OFFSET, BY_SYMMETRY, BY_RANK_ONE = 0, 1, 2
 #: A rank-one table's reach in rows and columns: its taps are written out for a
 #: five-by-five square (``_columns``, ``_across``; ``stencil._rank_one``).
@@ -579,12 +580,13 @@ def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, 
 def _row_step(op, c, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w):
     """One explicit Euler step of lattice row r alone, for a rank-one table: its fast run
     tile by tile (``_rank_one_update``), then its edges (``_row_edges``' terms, each
-    particle updated as its L is formed: the same bits).  The fast run goes first: it
-    streams the rows both read, whose ends the edges' scattered loads then find in cache."""
+    particle updated as its L is formed: the same bits).  The fast run goes first, likely
+    leaving the rows both read in cache for the edges' scattered loads: a few per cent
+    faster at 1e6 particles (docs/measurements.md)."""
     for tile in range(op[CHUNK_COLUMNS][c, 0], op[CHUNK_COLUMNS][c, 1], op[TILE_WIDTH]):
         _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w)
     d = op[DIAGONAL][op[ROW_KIND][r]]
-    for e in range(op[EDGE_ROWS][r], op[EDGE_ROWS][r + 1]):
+    for e in range(op[EDGE_ROW_START][r], op[EDGE_ROW_START][r + 1]):
         i = op[EDGE_PARTICLE][e]
         if w.size == 0:
             out_theta[i] = theta[i] + dt * (lam * _edge_sum(op, e, d, theta) + source[i])
@@ -646,7 +648,8 @@ def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, 
     bounds = op[CHUNKS]
     # A rank-one table takes its steps two at a time (``_rank_one_steps``): its step is
     # bounded by the bytes it moves, and the pair moves the fields once.  It reads the
-    # source only on the rows that have one, marked once per call, not per step.
+    # source only on the rows that have one, marked at each call (a schedule changes the
+    # source between calls), not at each step.
     rank_one = op[SUM] == BY_RANK_ONE
     sourced = np.zeros(op[ROW_START].size if rank_one else 0, dtype=np.bool_)
     for r in nb.prange(sourced.size):
@@ -732,10 +735,10 @@ def _source(op, r, k, t):
     if c == 0.0:
         return np.int64(-1), 0.0
     if t < a:
-        c *= op[EDGE_SIGN][0]
+        c *= op[IMAGE_SIGN][0]
         return (first - 1 - (t + shift), c) if c != 0.0 else (np.int64(-1), 0.0)
     if t >= b:
-        c *= op[EDGE_SIGN][1]
+        c *= op[IMAGE_SIGN][1]
         return (first + 2 * length - 1 - (t + shift), c) if c != 0.0 else (np.int64(-1), 0.0)
     return base + t, c
 
