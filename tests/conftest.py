@@ -27,9 +27,11 @@ from soilsph.scenario import read_yaml
 from soilsph.workflow.config import SCENE_FOLDER, scene_file
 
 # The stop-signal tests play a user pressing Ctrl-C at a terminal.  A test run started in
-# the background by a script (`pytest &`, as CI runners and nohup do) inherits SIGINT
+# the background by a script (`pytest &`, as a CI runner may start it) inherits SIGINT
 # ignored, which Python, and soilsph after it, rightly keep ignored in every child; put
-# the terminal's disposition back so these tests see what that user sees.
+# the terminal's disposition back so these tests see what that user sees.  (nohup ignores
+# SIGHUP instead: the test that sends it resets it in its child alone, so that a run
+# under nohup still outlives its terminal.)
 if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 
