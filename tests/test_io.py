@@ -111,10 +111,12 @@ def _stop_during_write(tmp_path, signum):
     scen = tmp_path / "rod.yaml"
     scen.write_text(yaml.safe_dump(scene_dict("rod")))
     out = tmp_path / "out" / "big.nc"
-    # The child starts with the signal at its default: under nohup this run inherits SIGHUP
-    # ignored, which the CLI rightly keeps ignored (test_cli), and the write would finish.
+    # The child starts with a stop signal at its default: under nohup this run inherits
+    # SIGHUP ignored, which the CLI rightly keeps ignored (test_cli), and the write would
+    # finish.  (SIGKILL has no disposition to set.)
+    reset = None if signum == signal.SIGKILL else (lambda: signal.signal(signum, signal.SIG_DFL))
     proc = subprocess.Popen([sys.executable, "-c", BIG_WRITE, str(scen), str(out)], stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signum, signal.SIG_DFL))
+                            preexec_fn=reset)
     pattern = f".big.nc.*.{proc.pid}.soilsph-tmp"
     deadline = time.monotonic() + 120
     while not _has_data(out.parent, pattern):
