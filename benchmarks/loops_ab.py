@@ -4,8 +4,9 @@
 Each file (``src/soilsph/engine/loops.py`` of some checkout, or an edited copy) is
 loaded as a module of its own, and its ``stencil_euler`` takes coupled explicit steps
 (heat and moisture) on the benchmark's lattice (``bench.py``: the cylinder at R/10 on the
-rectangular lattice, grown to ``--size`` particles), from the stencil tuple the installed
-soilsph builds: a version must read that tuple as it is.  The versions take turns round
+rectangular lattice, grown to ``--size`` particles), from the stencil tuple that the
+``stencil.py`` beside it builds with it (the installed soilsph's for the rest of the
+set-up), or, where there is none, the installed soilsph's stencil.  The versions take turns round
 after round, the order reversed every other round, so a slow spell of this shared
 machine falls on all of them; the best and the median of each are printed, in million
 particle-steps per second on the threads numba has.  Then each takes the same ten steps
@@ -49,6 +50,25 @@ def load(path: Path, name: str):
     return module
 
 
+def stencil_beside(path: Path, loops, name: str):
+    """The ``stencil.py`` next to ``path`` as the module ``name``, reading ``loops`` as its
+    loops (the rest of soilsph as installed), or None where there is none."""
+    import soilsph.engine as engine
+
+    beside = path.parent / "stencil.py"
+    if not beside.is_file():
+        return None
+    saved = engine.loops, sys.modules["soilsph.engine.loops"]
+    engine.loops = sys.modules["soilsph.engine.loops"] = loops  # what its ``from . import loops`` finds
+    try:
+        spec = importlib.util.spec_from_file_location(f"soilsph.engine.{name}", beside)
+        module = sys.modules[spec.name] = importlib.util.module_from_spec(spec)  # dataclasses look it up
+        spec.loader.exec_module(module)
+    finally:
+        engine.loops, sys.modules["soilsph.engine.loops"] = saved
+    return module
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("versions", nargs="+", help="loops.py files, each optionally :LLVM-OPTION")
@@ -82,43 +102,48 @@ def main(argv=None) -> int:
     particles = sc.build_particles()
     op = build(particles, *bench._kernel(sc), path="stencil")
     system = build_system(sc, particles, op)
-    for (path, _, _), module in zip(specs, modules):
-        if hasattr(module, "LAG") and module.LAG + 1 != len(op.loop_args):
+    tuples = []
+    for k, ((path, _, _), module) in enumerate(zip(specs, modules)):
+        try:
+            stencil = stencil_beside(Path(path), module, f"loops_ab_stencil_{k}")
+        except Exception as error:  # as above
+            parser.exit(2, f"loops_ab: cannot load the stencil.py beside {path}: {type(error).__name__}: {error}\n")
+        tuples.append(op.loop_args if stencil is None else stencil.build(particles, *bench._kernel(sc)).loop_args)
+        if hasattr(module, "LAG") and module.LAG + 1 != len(tuples[-1]):
             parser.exit(2, f"loops_ab: {path} reads a stencil tuple of {module.LAG + 1} entries, "
-                           f"not the installed soilsph's {len(op.loop_args)}\n")
+                           f"not the {len(tuples[-1])} its stencil builds\n")
     n = op.size
     dt = 0.5 / op.gershgorin_bound() / system.largest_diffusivity
     coefficients = (system.thermal_diffusivity, system.moisture_diffusivity, system.thermal_moisture_diffusivity,
                     system.source, dt)
     steps = 20 if n < 5e6 else 6
 
-    def step(module, fields, count):
-        module.stencil_euler(op.loop_args, *coefficients, count, *fields)
+    def step(k, fields, count):
+        modules[k].stencil_euler(tuples[k], *coefficients, count, *fields)
 
     versions, options = [], []
     for k, (path, _, option) in enumerate(specs):
         if option:
             llvm.set_option("", option)
             options.append(option)
-        module = modules[k]
         fields = bench._fields(n)
         start = time.perf_counter()
-        step(module, fields, 2)
+        step(k, fields, 2)
         print(f"v{k} {path} (LLVM options: {' '.join(options) or 'none'}): compiled and ran in "
               f"{time.perf_counter() - start:.1f} s", flush=True)
-        versions.append((module, fields, []))
+        versions.append((k, fields, []))
     for r in range(args.rounds):
-        for module, fields, seconds in versions[::-1] if r % 2 else versions:
+        for k, fields, seconds in versions[::-1] if r % 2 else versions:
             start = time.perf_counter()
-            step(module, fields, steps)
+            step(k, fields, steps)
             seconds.append(time.perf_counter() - start)
     print(f"{n:,} particles, {steps} steps per timing, {args.rounds} rounds (M particle-steps/s):")
     results = []
-    for k, (module, _, seconds) in enumerate(versions):
+    for k, _, seconds in versions:
         rate = n * steps / np.array(seconds) / 1e6
         print(f"  v{k}: best {rate.max():.0f}, median {np.median(rate):.0f}")
         fields = bench._fields(n)
-        step(module, fields, 10)
+        step(k, fields, 10)
         results.append(fields[:2])
     for k in range(1, len(results)):
         pairs = list(zip(results[k], results[0]))

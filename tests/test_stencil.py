@@ -231,6 +231,28 @@ def test_each_table_is_summed_the_cheapest_way_and_every_way_agrees():
                 assert relative(two, one) <= 1e-14
 
 
+@pytest.mark.parametrize("arrangement", ["rectangular", *EDGES, WIDE])
+def test_a_rank_one_table_lists_no_edge_terms_but_its_padded_columns(arrangement):
+    """Summed as a product, every particle is in the fast run: the rows' ends read the
+    field padded beyond them, two columns each side and the columns some row beside
+    lacks, each value listed once (held: sign 0; an image: its edge's), not each end
+    particle's terms."""
+    op = build(lattice(arrangement, "gaussian", 1.0, spacing=0.05), "gaussian", 1.0, path="stencil")
+    args = op.loop_args
+    assert args[loops.SUM] == loops.BY_RANK_ONE and args[loops.EDGE_PARTICLE].size == 0
+    length = args[loops.ROW_LENGTH].astype(np.int64)
+    run = args[loops.RUN]
+    np.testing.assert_array_equal(run[:, 0], 0)
+    np.testing.assert_array_equal(run[:, 1], length)
+    fast = np.maximum(run[:, 3] - run[:, 2], 0)
+    np.testing.assert_array_equal(np.diff(args[loops.PAD_ROW_START].astype(np.int64)),
+                                  length + 2 * loops.RANK_ONE_REACH - fast)
+    sign = args[loops.PAD_SIGN]
+    assert set(np.unique(sign)) <= {-1.0, 0.0, 1.0}
+    assert (sign == 0.0).any() == (arrangement == "rectangular")  # a mirrored rectangle holds nothing
+    assert (sign == -1.0).any() == (arrangement in ("held edges", "mixed edges", WIDE))
+
+
 def test_the_corrected_stencil_is_exact_for_a_quadratic_and_conserves_a_constant():
     p = lattice("staggered", "cubic_spline", 1.7)
     op = build(p, "cubic_spline", 1.7, corrected=True)

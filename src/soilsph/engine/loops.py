@@ -243,11 +243,14 @@ RUN, ROW_PAIR_START, CLASS_WEIGHT, TAPS = 13, 14, 15, 16
 CHUNKS, SCRATCH, CHUNK_COLUMNS = 17, 18, 19
 #: The particles outside the fast runs and their terms (``stencil_edges``).
 EDGE_ROW_START, EDGE_PARTICLE, EDGE_TERM_START, EDGE_COLUMN, EDGE_VALUE = 20, 21, 22, 23, 24
+#: A rank-one table's padded columns and the values they read (``stencil_padding``),
+#: empty for the others.
+PAD_ROW_START, PAD_COLUMN, PAD_SOURCE, PAD_SIGN = 25, 26, 27, 28
 #: The tile width in lattice columns (``stencil.TILE``); how the fast run is summed
 #: (BY_OFFSET, BY_SYMMETRY or BY_RANK_ONE, below); the rank-one table's factors a0, a1,
 #: a2 and its centre's share d - a0^2 (``stencil._rank_one``), else 0; the lag, the
 #: farthest any row reads from itself, in rows (``_rank_one_steps``).
-TILE_WIDTH, SUM, FACTORS, LAG = 25, 26, 27, 28
+TILE_WIDTH, SUM, FACTORS, LAG = 29, 30, 31, 32
 #
 # Where every row the stencil reads is a lattice row holding the columns it needs (all but
 # the rows and columns next to an edge), a row is summed the cheapest way its table
@@ -257,9 +260,11 @@ TILE_WIDTH, SUM, FACTORS, LAG = 25, 26, 27, 28
 # while the fields are in cache.  Both passes take BLOCK classes and row pairs at a time
 # so that their terms stay in registers.  A table that is a product of one factor per
 # axis (a full five-by-five square, as the Gaussian's at h = spacing) needs less again: a
-# pass down the columns, then one along the row, five taps each.  The rest (a row's
-# ends, and whole rows beside an edge: few, on a large lattice) reads each particle's
-# terms as listed at set-up, images included, which costs less than walking the offsets.
+# pass down the columns, then one along the row, five taps each, over whole rows: the
+# columns next to an edge read the field padded as set-up lists it, held values zero and
+# images included.  For the other tables, the rest (a row's ends, and whole rows beside
+# an edge: few, on a large lattice) reads each particle's terms as listed at set-up,
+# which costs less than walking the offsets.
 # The fast run goes through a chunk's rows a tile of columns at a time, so that the rows
 # it reads again are still near the core (docs/measurements.md).
 #
@@ -362,19 +367,6 @@ def _edge_sum(op, e, d, field):
 
 
 @nb.njit(inline="always")
-def _edge_sums(op, e, d, theta, w):
-    """``_edge_sum`` of both fields in one pass over the particle's terms, which they share
-    (the same sums, in the same order)."""
-    i, ptr, col, val = op[EDGE_PARTICLE][e], op[EDGE_TERM_START], op[EDGE_COLUMN], op[EDGE_VALUE]
-    lt, lw = d * theta[i], d * w[i]
-    for q in range(ptr[e], ptr[e + 1]):
-        j, v = col[q], val[q]
-        lt += v * theta[j]
-        lw += v * w[j]
-    return lt, lw
-
-
-@nb.njit(inline="always")
 def _axpy8(out, o, field, p0, p1, p2, p3, p4, p5, p6, p7, c0, c1, c2, c3, c4, c5, c6, c7, m):
     for t in range(m):
         out[o + t] += (((c0 * field[p0 + t] + c1 * field[p1 + t]) + (c2 * field[p2 + t] + c3 * field[p3 + t]))
@@ -406,17 +398,41 @@ def _by_offset(op, r, field, out, lo, hi):
 
 
 @nb.njit(inline="always")
-def _columns(op, r, field, g, at, low, m):
-    """g[at + x] = sum_dy a_|dy| f(row + dy, x) for m columns x from ``low``: the rank-one
-    table's pass down the columns of row r, from its row pairs' rows."""
+def _columns(op, r, field, g, o, low, m):
+    """g[o + t] = sum_dy a_|dy| f(row + dy, low + t) for t < m: the rank-one table's pass
+    down the columns of row r, from its row pairs' rows, where all five hold the columns."""
     base, a = op[ROW_PAIR_START], op[FACTORS]
     p0 = np.uint64(base[r, 0, 0] + low)
     p1, q1 = np.uint64(base[r, 1, 0] + low), np.uint64(base[r, 1, 1] + low)
     p2, q2 = np.uint64(base[r, 2, 0] + low), np.uint64(base[r, 2, 1] + low)
     a0, a1, a2 = a[0], a[1], a[2]
-    o = at + np.uint64(low)
     for t in range(m):
         g[o + t] = a0 * field[p0 + t] + (a1 * (field[p1 + t] + field[q1 + t]) + a2 * (field[p2 + t] + field[q2 + t]))
+
+
+@nb.njit(inline="always")
+def _rank_one_columns(op, r, field, g, at, first, end):
+    """g[at + c - first] = sum_dy a_|dy| F(row + dy, c) for the columns c in [first, end)
+    of row r (some beyond the row's ends), F the field padded as the stencil reads it:
+    by ``_columns`` where all five rows hold the column (``op[RUN][r, 2:]``), elsewhere
+    from the values set-up lists (``stencil_padding``), the same sum in the same order.
+    So a rank-one table needs no edge terms: a row's few padded columns cost less than
+    its end particles' term lists (docs/measurements.md)."""
+    low = min(max(op[RUN][r, 2], first), end)
+    high = max(min(op[RUN][r, 3], end), low)
+    _columns(op, r, field, g, at + np.uint64(low - first), low, np.uint64(high - low))
+    a0, a1, a2 = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2]
+    column, i, s = op[PAD_COLUMN], op[PAD_SOURCE], op[PAD_SIGN]
+    for j in range(op[PAD_ROW_START][r], op[PAD_ROW_START][r + 1]):
+        c = column[j]
+        if first <= c < end:
+            # s f, or zero where held (s = 0: its particle is only a stand-in).
+            f0 = s[j, 0] * field[i[j, 0]] if s[j, 0] != 0.0 else 0.0
+            f1 = s[j, 1] * field[i[j, 1]] if s[j, 1] != 0.0 else 0.0
+            f2 = s[j, 2] * field[i[j, 2]] if s[j, 2] != 0.0 else 0.0
+            f3 = s[j, 3] * field[i[j, 3]] if s[j, 3] != 0.0 else 0.0
+            f4 = s[j, 4] * field[i[j, 4]] if s[j, 4] != 0.0 else 0.0
+            g[at + np.uint64(c - first)] = a0 * f0 + (a1 * (f1 + f2) + a2 * (f3 + f4))
 
 
 @nb.njit(inline="always")
@@ -442,11 +458,11 @@ def _row_fast(op, r, field, out, g, tile):
     if lo < hi and op[SUM] == BY_OFFSET:
         _by_offset(op, r, field, out, lo, hi)
     elif lo < hi and op[SUM] == BY_RANK_ONE:
-        _columns(op, r, field, g, _ZERO, lo - RANK_ONE_REACH, np.uint64(hi - lo + 2 * RANK_ONE_REACH))
+        _rank_one_columns(op, r, field, g, _ZERO, lo - RANK_ONE_REACH, hi + RANK_ONE_REACH)
         a = op[FACTORS]
         start = op[ROW_START][r]
-        for t in range(np.uint64(lo), np.uint64(hi)):
-            out[start + t] = _across(a[0], a[1], a[2], a[3], g, t, field[start + t])
+        for t in range(np.uint64(lo), np.uint64(hi)):  # g holds column lo at _REACH
+            out[start + t] = _across(a[0], a[1], a[2], a[3], g, t - np.uint64(lo) + _REACH, field[start + t])
     elif lo < hi:
         kind = op[ROW_KIND][r]
         classes, pairs = op[CLASS_WEIGHT].shape[1], op[CLASS_WEIGHT].shape[2]
@@ -467,9 +483,11 @@ BLOCK = 3
 
 #: How a row's fast run is summed (``op[SUM]``).
 BY_OFFSET, BY_SYMMETRY, BY_RANK_ONE = 0, 1, 2
+SUMS = (BY_OFFSET, BY_SYMMETRY, BY_RANK_ONE)
 #: A rank-one table's reach in rows and columns: its taps are written out for a
-#: five-by-five square (``_columns``, ``_across``; ``stencil._rank_one``).
+#: five-by-five square (``_columns``, ``_rank_one_columns``, ``_across``; ``stencil._rank_one``).
 RANK_ONE_REACH = 2
+_REACH = np.uint64(RANK_ONE_REACH)
 
 
 @nb.njit(cache=True)
@@ -537,63 +555,42 @@ def _update(op, r, first, end, lam, d_w, d_t, source, dt, theta, w, out_theta, o
 
 
 @nb.njit(inline="always")
-def _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w):
-    """``_row_fast`` and ``_update`` in one pass for a rank-one table: both fields' passes
-    down the columns land in the scratch, and each particle's L is used as it is formed
-    (the same values as applying L, then updating).  A row with no source (``sourced``
-    false) does not read the source array."""
-    lo, hi = _tile_columns(op, r, tile)
-    if lo >= hi:
-        return
+def _rank_one_update(op, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w):
+    """One explicit Euler step of lattice row r alone, for a rank-one table, the whole row
+    in one pass: both fields' passes down the columns land in the scratch
+    (``_rank_one_columns``), and each particle's L is used as it is formed (the same
+    values as applying L, then updating).  A row with no source (``sourced`` false) does
+    not read the source array."""
     a0, a1, a2, d = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2], op[FACTORS][3]
-    start = op[ROW_START][r]
+    start, n = op[ROW_START][r], op[ROW_LENGTH][r]
     other = np.uint64(g.size // 2)  # w's columns: a row of any length fits in half the scratch
-    _columns(op, r, theta, g, _ZERO, lo - RANK_ONE_REACH, np.uint64(hi - lo + 2 * RANK_ONE_REACH))
+    end = np.int64(n) + RANK_ONE_REACH
+    _rank_one_columns(op, r, theta, g, _ZERO, -RANK_ONE_REACH, end)
     if w.size == 0 and sourced:
-        for t in range(np.uint64(lo), np.uint64(hi)):
+        for t in range(n):
             i = start + t
-            out_theta[i] = theta[i] + dt * (lam * _across(a0, a1, a2, d, g, t, theta[i]) + source[i])
+            out_theta[i] = theta[i] + dt * (lam * _across(a0, a1, a2, d, g, t + _REACH, theta[i]) + source[i])
         return
     if w.size == 0:
-        for t in range(np.uint64(lo), np.uint64(hi)):
+        for t in range(n):
             i = start + t
-            out_theta[i] = theta[i] + dt * (lam * _across(a0, a1, a2, d, g, t, theta[i]))
+            out_theta[i] = theta[i] + dt * (lam * _across(a0, a1, a2, d, g, t + _REACH, theta[i]))
         return
-    _columns(op, r, w, g, other, lo - RANK_ONE_REACH, np.uint64(hi - lo + 2 * RANK_ONE_REACH))
+    _rank_one_columns(op, r, w, g, other, -RANK_ONE_REACH, end)
     if sourced:
-        for t in range(np.uint64(lo), np.uint64(hi)):
+        for t in range(n):
             i = start + t
-            lt = _across(a0, a1, a2, d, g, t, theta[i])
-            lw = _across(a0, a1, a2, d, g, other + t, w[i])
+            lt = _across(a0, a1, a2, d, g, t + _REACH, theta[i])
+            lw = _across(a0, a1, a2, d, g, other + t + _REACH, w[i])
             out_theta[i] = theta[i] + dt * (lam * lt + source[i])
             out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
         return
-    for t in range(np.uint64(lo), np.uint64(hi)):
+    for t in range(n):
         i = start + t
-        lt = _across(a0, a1, a2, d, g, t, theta[i])
-        lw = _across(a0, a1, a2, d, g, other + t, w[i])
+        lt = _across(a0, a1, a2, d, g, t + _REACH, theta[i])
+        lw = _across(a0, a1, a2, d, g, other + t + _REACH, w[i])
         out_theta[i] = theta[i] + dt * (lam * lt)
         out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
-
-
-@nb.njit(inline="always")
-def _row_step(op, c, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w):
-    """One explicit Euler step of lattice row r alone, for a rank-one table: its fast run
-    tile by tile (``_rank_one_update``), then its edges (``_row_edges``' terms, each
-    particle updated as its L is formed: the same bits).  The fast run goes first, likely
-    leaving the rows both read in cache for the edges' scattered loads: a few per cent
-    faster at 1e6 particles (docs/measurements.md)."""
-    for tile in range(op[CHUNK_COLUMNS][c, 0], op[CHUNK_COLUMNS][c, 1], op[TILE_WIDTH]):
-        _rank_one_update(op, r, g, tile, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w)
-    d = op[DIAGONAL][op[ROW_KIND][r]]
-    for e in range(op[EDGE_ROW_START][r], op[EDGE_ROW_START][r + 1]):
-        i = op[EDGE_PARTICLE][e]
-        if w.size == 0:
-            out_theta[i] = theta[i] + dt * (lam * _edge_sum(op, e, d, theta) + source[i])
-        else:
-            lt, lw = _edge_sums(op, e, d, theta, w)
-            out_theta[i] = theta[i] + dt * (lam * lt + source[i])
-            out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
 
 
 @nb.njit(inline="always")
@@ -615,7 +612,7 @@ def _rank_one_steps(op, c, mode, g, lam, d_w, d_t, source, sourced, dt, theta, w
             if not second or (mode == 1 and inner) or (mode == 2 and not inner):
                 a_theta, a_w, b_theta, b_w = (work_theta, work_w, theta, w) if second else \
                     (theta, w, work_theta, work_w)
-                _row_step(op, c, x, g, lam, d_w, d_t, source, sourced[x], dt, a_theta, a_w, b_theta, b_w)
+                _rank_one_update(op, x, g, lam, d_w, d_t, source, sourced[x], dt, a_theta, a_w, b_theta, b_w)
 
 
 @nb.njit(inline="always")
@@ -729,18 +726,62 @@ def _row_dot(x, y, first, n):
 
 
 @nb.njit(inline="always")
+def _padded_source(op, r, k, x):
+    """(particle, sign) of what row r reads at its row offset k (``op[SOURCE_ROW]``'s
+    column) and lattice column x: the particle itself (sign 1), an image's carrier with
+    the image's signs, or (-1, 0) where held."""
+    r2 = op[SOURCE_ROW][r, k]
+    if r2 < 0:
+        return np.int64(-1), 0.0
+    sign, n = op[SOURCE_SIGN][r, k], np.int64(op[ROW_LENGTH][r2])
+    c = x - op[ROW_X0][r2]
+    if c < 0:
+        c, sign = -1 - c, sign * op[IMAGE_SIGN][0]
+    elif c >= n:
+        c, sign = 2 * n - 1 - c, sign * op[IMAGE_SIGN][1]
+    return (np.int64(op[ROW_START][r2]) + c, sign) if sign != 0.0 else (np.int64(-1), 0.0)
+
+
+@nb.njit(inline="always")
 def _source(op, r, k, t):
     """(particle, coefficient) that offset k of column t of row r reads; particle -1: held."""
-    c, base, a, b, first, length, shift = _stored_segment(op, r, k)
-    if c == 0.0:
-        return np.int64(-1), 0.0
-    if t < a:
-        c *= op[IMAGE_SIGN][0]
-        return (first - 1 - (t + shift), c) if c != 0.0 else (np.int64(-1), 0.0)
-    if t >= b:
-        c *= op[IMAGE_SIGN][1]
-        return (first + 2 * length - 1 - (t + shift), c) if c != 0.0 else (np.int64(-1), 0.0)
-    return base + t, c
+    kind = op[ROW_KIND][r]
+    j, sign = _padded_source(op, r, op[OFFSET_DY][kind, k], op[ROW_X0][r] + t + op[OFFSET_DX][kind, k])
+    return j, sign * op[WEIGHT][kind, k]
+
+
+@nb.njit(cache=True)
+def stencil_padding(op):
+    """A rank-one table's padded columns (``_rank_one_columns``): each row's columns in
+    [-RANK_ONE_REACH, length + RANK_ONE_REACH) outside its fast ones (``op[RUN][r, 2:]``),
+    and for each the particle and sign of each of the five values it sums, in
+    ``_columns``' order (the row itself, then the rows 1 above and below, then 2), as
+    ``_padded_source`` finds them (a held value: particle 0, sign 0).  Returns (first
+    entry of each row (rows + 1), column, particles (entries x 5), signs (entries x 5))."""
+    rows_total, reach = op[ROW_START].size, RANK_ONE_REACH
+    total = 0
+    for r in range(rows_total):
+        total += np.int64(op[ROW_LENGTH][r]) + 2 * reach - max(op[RUN][r, 3] - op[RUN][r, 2], 0)
+    row_ptr = np.zeros(rows_total + 1, dtype=np.uint64)
+    column = np.empty(total, dtype=np.int64)
+    particle = np.zeros((total, 5), dtype=np.uint64)
+    sign = np.zeros((total, 5))
+    order = (reach, reach + 1, reach - 1, reach + 2, reach - 2)  # SOURCE_ROW's columns
+    j = 0
+    for r in range(rows_total):
+        row_ptr[r] = j
+        low, high = op[RUN][r, 2], max(op[RUN][r, 3], op[RUN][r, 2])
+        for c in range(-reach, np.int64(op[ROW_LENGTH][r]) + reach):
+            if low <= c < high:
+                continue
+            column[j] = c
+            for m in range(5):
+                q, s = _padded_source(op, r, order[m], op[ROW_X0][r] + c)
+                if q >= 0:
+                    particle[j, m], sign[j, m] = q, s
+            j += 1
+    row_ptr[rows_total] = j
+    return row_ptr, column, particle, sign
 
 
 @nb.njit(cache=True)

@@ -163,18 +163,21 @@ class Stencil(LinearOperator):
 
     def with_tile(self, width: int) -> Stencil:
         """The same stencil going through its rows ``width`` columns at a time (same bits)."""
-        args = self.loop_args
-        return replace(self, loop_args=args[:loops.TILE_WIDTH] + (np.int64(width),) + args[loops.TILE_WIDTH + 1:])
+        return self._rebuilt(how=int(self.loop_args[loops.SUM]), tile=width)
 
     def with_sum(self, how: int) -> Stencil:
         """The same stencil summed another way (``loops.BY_OFFSET``, ``BY_SYMMETRY`` or, for a
         table of rank one, ``BY_RANK_ONE``): the same operator to round-off, for comparing them."""
-        args = self.loop_args
-        if how not in (loops.BY_OFFSET, loops.BY_SYMMETRY, loops.BY_RANK_ONE):
+        if how not in loops.SUMS:
             raise ValueError(f"no way of summing numbered {how}")
-        if how == loops.BY_RANK_ONE and not args[loops.FACTORS].any():
+        if how == loops.BY_RANK_ONE and _rank_one(self.weights) is None:
             raise ValueError("this stencil's table is not of rank one")
-        return replace(self, loop_args=args[:loops.SUM] + (np.int64(how),) + args[loops.SUM + 1:])
+        return self._rebuilt(how=how, tile=int(self.loop_args[loops.TILE_WIDTH]))
+
+    def _rebuilt(self, how: int, tile: int) -> Stencil:
+        args = self.loop_args
+        return replace(self, loop_args=_loop_args(self.lattice, self.weights, args[loops.SOURCE_ROW],
+                                                  args[loops.SOURCE_SIGN], self.direct, how, tile))
 
     def stored_as(self, precision: str) -> Stencil:
         # float32 weights save the CSR path a quarter of the bytes it streams; the
@@ -310,40 +313,67 @@ def _chunks(start: np.ndarray, size: int) -> np.ndarray:
 
 
 def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np.ndarray,
-               direct: np.ndarray) -> tuple:
+               direct: np.ndarray, how: int | None = None, tile: int | None = None) -> tuple:
     """The stencil as the loops read it: the lattice's rows, the table, each row's segments
     (``loops.stencil_segments``), the fast kernel's classes and runs (``_classes``,
     ``_fast_rows``), the chunks of rows and their scratch, the terms of the particles
-    outside the fast runs (``loops.stencil_edges``), the tile, how the fast runs are summed
-    (with a rank-one table's factors) and the farthest any row reads from itself, worked
-    out here, with the rest of the set-up."""
+    outside the fast runs (``loops.stencil_edges``) or a rank-one table's padded columns
+    (``loops.stencil_padding``), the tile, how the fast runs are summed (the cheapest
+    way, unless ``how`` says), a rank-one table's factors and the farthest any row reads
+    from itself, worked out here, with the rest of the set-up."""
     start = np.concatenate([[0], np.cumsum(lat.row_length)[:-1]]).astype(np.uint64)
     kind = lat.row_y % 2 if lat.staggered else np.zeros_like(lat.row_y)
     most = (source_row.shape[1] - 1) // 2
-    edge = np.array(lat.mirror[:2] if lat.mirror is not None else (0.0, 0.0), dtype=float)
-    rows = (start, lat.row_length.astype(np.uint64), lat.row_x0.astype(np.int64), kind.astype(np.int64),
-            source_row, source_sign, tab.dx.astype(np.int64), (tab.dy + most).astype(np.int64),
-            tab.weight, tab.diagonal, edge)
+    op = {loops.ROW_START: start, loops.ROW_LENGTH: lat.row_length.astype(np.uint64),
+          loops.ROW_X0: lat.row_x0.astype(np.int64), loops.ROW_KIND: kind.astype(np.int64),
+          loops.SOURCE_ROW: source_row, loops.SOURCE_SIGN: source_sign, loops.OFFSET_DX: tab.dx.astype(np.int64),
+          loops.OFFSET_DY: (tab.dy + most).astype(np.int64), loops.WEIGHT: tab.weight, loops.DIAGONAL: tab.diagonal,
+          loops.IMAGE_SIGN: np.array(lat.mirror[:2] if lat.mirror is not None else (0.0, 0.0), dtype=float)}
+    op[loops.COEFFICIENT], op[loops.SEGMENT] = loops.stencil_segments(_numbered(op))
     taps, weights = _classes(tab, lat.staggered)
-    run, base = _fast_rows(lat, start, source_row, source_sign, direct, taps, weights.shape[2])
-    bounds = _chunks(start, int(lat.row_length.sum()))
-    scratch = np.zeros((bounds.size - 1, taps.shape[1] * int(lat.row_length.max())))
-    op = rows + loops.stencil_segments(rows) + (run, base, weights, taps, bounds, scratch, _columns(lat, run, bounds))
     factors = _rank_one(tab)
-    if factors is not None:
+    if how is None and factors is not None:
         how = loops.BY_RANK_ONE
-    else:
+    elif how is None:
         how = loops.BY_SYMMETRY if _by_symmetry(tab, taps, weights) else loops.BY_OFFSET
-        factors = np.zeros(4)
+    run, base = _fast_rows(lat, start, source_row, source_sign, direct, taps, weights.shape[2])
+    if how == loops.BY_RANK_ONE:
+        # Summed as a product over the padded field, every particle is in the fast run
+        # (``loops._rank_one_columns``): no edges.
+        run[:, 0], run[:, 1] = 0, lat.row_length
+    bounds = _chunks(start, int(lat.row_length.sum()))
+    longest = int(lat.row_length.max())
+    # Room for a rank-one table's columns of both fields, each reaching beyond the row's ends.
+    scratch = np.zeros((bounds.size - 1, taps.shape[1] * (longest + 2 * loops.RANK_ONE_REACH)))
+    op.update({loops.RUN: run, loops.ROW_PAIR_START: base, loops.CLASS_WEIGHT: weights, loops.TAPS: taps,
+               loops.CHUNKS: bounds, loops.SCRATCH: scratch, loops.CHUNK_COLUMNS: _columns(lat, run, bounds)})
+    edges = (loops.EDGE_ROW_START, loops.EDGE_PARTICLE, loops.EDGE_TERM_START, loops.EDGE_COLUMN, loops.EDGE_VALUE)
+    op.update(zip(edges, loops.stencil_edges(_numbered(op))))
+    padding = (loops.PAD_ROW_START, loops.PAD_COLUMN, loops.PAD_SOURCE, loops.PAD_SIGN)
+    if how == loops.BY_RANK_ONE:
+        op.update(zip(padding, loops.stencil_padding(_numbered(op))))
+    else:
+        op.update(zip(padding, (np.zeros(start.size + 1, dtype=np.uint64), np.empty(0, dtype=np.int64),
+                                np.empty((0, 5), dtype=np.uint64), np.empty((0, 5)))))
     # Offset by offset and by rank one, a row's passes stream whole rows at least as well
     # as tiles, and better on the largest lattices (their few rows of both fields stay in
     # the core's second cache; docs/measurements.md): a tile is the whole row.
-    tile = TILE if how == loops.BY_SYMMETRY else max(1, int(lat.row_length.max()))
+    if tile is None:
+        tile = TILE if how == loops.BY_SYMMETRY else max(1, longest)
     valid = source_row >= 0
     lag = np.abs(source_row - np.arange(source_row.shape[0])[:, None])[valid].max() if valid.any() else 0
-    op = op + loops.stencil_edges(op) + (np.int64(tile), np.int64(how), factors, np.int64(lag))
-    assert len(op) == loops.LAG + 1  # the entries as ``loops`` names them
-    return op
+    op.update({loops.TILE_WIDTH: np.int64(tile), loops.SUM: np.int64(how),
+               loops.FACTORS: np.zeros(4) if factors is None else factors, loops.LAG: np.int64(lag)})
+    args = _numbered(op)
+    assert len(args) == loops.LAG + 1  # every entry ``loops`` names
+    return args
+
+
+def _numbered(entries: dict) -> tuple:
+    """The stencil tuple, or its first entries, from its entries by their numbers in
+    ``loops``: the numbers are the one home of the layout."""
+    assert sorted(entries) == list(range(len(entries))), "the entries are numbered 0, 1, ... without a gap"
+    return tuple(entries[k] for k in range(len(entries)))
 
 
 def _columns(lat: Lattice, run: np.ndarray, bounds: np.ndarray) -> np.ndarray:
