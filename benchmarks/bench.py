@@ -419,9 +419,9 @@ def table(rows, bandwidths, refused=()) -> str:
          f"draws {MEMORY_BOUND_SHARE:.0%} of the triad or more is limited by memory; one that "
          "reads far less than one thread of the triad is limited by that core's work per "
          "particle (on CSR a gathered load of both fields and a multiply-add per neighbour "
-         "entry; on the stencil, away from the edges, five taps down the columns and five "
-         "along the row per field for this Gaussian, whose table is a product of one factor "
-         "per axis, from cache), "
+         "entry; on the stencil, for the scene's Gaussian at h = spacing, whose table is a "
+         "product of one factor per axis, five taps down the columns and five along the row "
+         "per field, from cache), "
          "and two cores cannot draw the bandwidth two triad threads do."),
         "",
         ("| particles | variant | engine, 1 thread (GB/s) | of the 1-thread triad | "

@@ -5,9 +5,10 @@ Each file (``src/soilsph/engine/loops.py`` of some checkout, or an edited copy) 
 loaded as a module of its own, and its ``stencil_euler`` takes coupled explicit steps
 (heat and moisture) on the benchmark's lattice (``bench.py``: the cylinder at R/10 on the
 rectangular lattice, grown to ``--size`` particles), from the stencil tuple that the
-``stencil.py`` beside it builds with it (the installed soilsph's for the rest of the
-set-up), or, where there is none, the installed soilsph's stencil.  The versions take turns round
-after round, the order reversed every other round, so a slow spell of this shared
+``stencil.py`` beside it builds with it (and with the installed soilsph's geometry,
+kernels and operator, imported before it), or, where there is none, from the installed
+soilsph's stencil.  The versions take turns round after round, the order reversed every
+other round, so a slow spell of this shared
 machine falls on all of them; the best and the median of each are printed, in million
 particle-steps per second on the threads numba has.  Then each takes the same ten steps
 from the same fields, and whether its bits are the first version's is printed, or else
@@ -106,9 +107,10 @@ def main(argv=None) -> int:
     for k, ((path, _, _), module) in enumerate(zip(specs, modules)):
         try:
             stencil = stencil_beside(Path(path), module, f"loops_ab_stencil_{k}")
+            tuples.append(op.loop_args if stencil is None else stencil.build(particles, *bench._kernel(sc)).loop_args)
         except Exception as error:  # as above
-            parser.exit(2, f"loops_ab: cannot load the stencil.py beside {path}: {type(error).__name__}: {error}\n")
-        tuples.append(op.loop_args if stencil is None else stencil.build(particles, *bench._kernel(sc)).loop_args)
+            parser.exit(2, f"loops_ab: the stencil.py beside {path} builds no stencil: {type(error).__name__}: "
+                           f"{error}\n")
         if hasattr(module, "LAG") and module.LAG + 1 != len(tuples[-1]):
             parser.exit(2, f"loops_ab: {path} reads a stencil tuple of {module.LAG + 1} entries, "
                            f"not the {len(tuples[-1])} its stencil builds\n")

@@ -1,9 +1,10 @@
 """The stencil's coupled explicit step at several tile widths, in one process:
 ``python benchmarks/stencil_tiles.py [--size 1e6] [--tiles 256 512 1024 4096]``.
 
-Each width is the same stencil with another tile (``Stencil.with_tile``; the engine takes
-``stencil.TILE`` for a table summed by symmetry, whole rows for the others), on the same
-fields.  The widths are timed in turn, round after round,
+Each width is the same stencil summed by symmetry with another tile (``Stencil.with_sum``,
+``Stencil.with_tile``; the engine takes ``stencil.TILE`` for a table summed by symmetry,
+whole rows for the others: a rank-one table's Euler step takes no tiles at all), on the
+same fields.  The widths are timed in turn, round after round,
 on 1 and 2 threads, and the best of the rounds is kept: a slow spell of a shared machine
 then lands on every width alike.  The lattice is ``bench.py``'s (the cylinder at R/10,
 rectangular, grown to the size asked).
@@ -32,6 +33,7 @@ def main(argv=None) -> int:
     if args.size < 1 or args.rounds < 1 or min(args.tiles) < 1:
         ap.error("--size, --rounds and every tile width must be positive")
 
+    from soilsph.engine import loops
     from soilsph.engine.operator import build
 
     sc = bench._scenario(int(args.size))
@@ -40,7 +42,7 @@ def main(argv=None) -> int:
     theta, w = bench._fields(n)[:2]
     source = np.zeros(n)
     steps = 20 if n < 5e6 else 4  # a few tenths of a second per timing
-    tiled = {tile: op.with_tile(tile) for tile in args.tiles}
+    tiled = {tile: op.with_sum(loops.BY_SYMMETRY).with_tile(tile) for tile in args.tiles}
     print(f"{n:,} particles, rows up to {int(op.lattice.row_length.max()):,} columns; "
           f"M particle-steps/s, best of {args.rounds} rounds")
     print("| threads | " + " | ".join(f"tile {t}" for t in args.tiles) + " |")

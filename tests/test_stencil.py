@@ -136,13 +136,13 @@ def test_two_threads_give_the_same_bits_and_a_step_allocates_nothing(arrangement
         np.testing.assert_array_equal(one, two)
 
 
-def _applied_and_stepped(op):
+def _applied_and_stepped(op, dt=None):
     n = op.size
     rng = np.random.default_rng(4)
     th, w, src = rng.random(n), rng.random(n), rng.random(n)
     applied = np.empty(n)
     op.apply(th, applied)
-    op.euler(1.0, 0.6, 0.05, src, 0.5 / op.gershgorin_bound(), 3, th, w, np.empty(n), np.empty(n))
+    op.euler(1.0, 0.6, 0.05, src, dt or 0.5 / op.gershgorin_bound(), 3, th, w, np.empty(n), np.empty(n))
     u = np.empty(n)
     lanczos = op.lanczos_step(applied, w, 0.2, u)
     return applied, th, w, u, np.array(lanczos)
@@ -150,7 +150,7 @@ def _applied_and_stepped(op):
 
 #: Each way of summing, on each arrangement it can sum (the offset-by-offset sum on the
 #: staggered lattice, whose table it is chosen for).
-SUMS = {"rank one": loops.BY_RANK_ONE, "by symmetry": loops.BY_SYMMETRY, "by offset": loops.BY_OFFSET}
+SUM_NAMES = {"rank one": loops.BY_RANK_ONE, "by symmetry": loops.BY_SYMMETRY, "by offset": loops.BY_OFFSET}
 TILED = [(a, how) for a in ARRANGEMENTS for how in ("rank one", "by symmetry")
          if not (a == "staggered" and how == "rank one")] + [("staggered", "by offset")]
 
@@ -161,7 +161,7 @@ def test_neither_the_tiles_nor_the_chunks_change_a_bit(arrangement, how, monkeyp
     number of chunks of rows (as many as numba may start threads; more than there are
     rows), give the same bits, whichever way it is summed."""
     p = lattice(arrangement, "gaussian", 1.0, spacing=0.05)
-    how = SUMS[how]
+    how = SUM_NAMES[how]
     reference = _applied_and_stepped(build(p, "gaussian", 1.0, path="stencil").with_sum(how))
     variants = [build(p, "gaussian", 1.0, path="stencil").with_sum(how).with_tile(width) for width in (1, 5, 16)]
     for threads in (1, 3, 64):
@@ -185,7 +185,8 @@ def test_two_steps_at_a_time_give_the_bits_of_one_at_a_time(chunks, monkeypatch)
         op = build(lattice(arrangement, "gaussian", 1.0, spacing=0.05), "gaussian", 1.0, path="stencil")
         assert op.loop_args[loops.SUM] == loops.BY_RANK_ONE and op.loop_args[loops.CHUNKS].size == chunks + 1
         assert op.loop_args[loops.LAG] == 2  # the table reaches two rows, images included
-        longer = replace(op, loop_args=op.loop_args[:loops.LAG] + (np.int64(3),))
+        longer = replace(op, loop_args=tuple(np.int64(3) if k == loops.LAG else entry
+                                             for k, entry in enumerate(op.loop_args)))
         n = op.size
         rng = np.random.default_rng(5)
         th0, w0 = rng.random(n), rng.random(n)
@@ -251,6 +252,30 @@ def test_a_rank_one_table_lists_no_edge_terms_but_its_padded_columns(arrangement
     assert set(np.unique(sign)) <= {-1.0, 0.0, 1.0}
     assert (sign == 0.0).any() == (arrangement == "rectangular")  # a mirrored rectangle holds nothing
     assert (sign == -1.0).any() == (arrangement in ("held edges", "mixed edges", WIDE))
+
+
+#: The smallest lattices a rank-one table is built on: mirrored rectangles as narrow and as
+#: shallow as its reach (whose images reflect the far edge's particles), and a disc of
+#: rows of one to three particles, every one of them beside the held layer.
+SMALLEST = {"two columns": (0.1, 0.5), "two rows": (0.5, 0.2), "two by two": (0.1, 0.2)}
+
+
+@pytest.mark.parametrize("shape", [*SMALLEST, "small disc"])
+def test_a_rank_one_table_agrees_with_csr_on_the_smallest_lattices(shape):
+    ratio, spacing = 1.0, 0.1
+    if shape in SMALLEST:
+        half_width, depth = SMALLEST[shape]
+        p = geometry.mirrored_rectangle(spacing, half_width, depth, reach("gaussian", ratio, spacing),
+                                        dict(left=1, right=-1, bottom=-1, top=1), [(0.0, -depth / 2, 0.05)],
+                                        "volume_fraction")
+    else:
+        p = geometry.rectangular(spacing, 0.15, reach("gaussian", ratio, spacing), 0.05, "volume_fraction")
+    csr, stencil = assemble(p, "gaussian", ratio), build(p, "gaussian", ratio, path="stencil")
+    assert stencil.loop_args[loops.SUM] == loops.BY_RANK_ONE
+    # One step for both: here no row reads its whole stencil, so their Gershgorin bounds differ.
+    dt = 0.5 / stencil.gershgorin_bound()
+    for one, other in zip(_applied_and_stepped(csr, dt), _applied_and_stepped(stencil, dt)):
+        assert relative(other, one) <= TOLERANCE
 
 
 def test_the_corrected_stencil_is_exact_for_a_quadratic_and_conserves_a_constant():

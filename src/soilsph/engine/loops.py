@@ -232,14 +232,15 @@ SOURCE_ROW, SOURCE_SIGN = 4, 5
 #: sign of the images beyond a row's first and last columns, 0 where beyond is held (2).
 OFFSET_DX, OFFSET_DY, WEIGHT, DIAGONAL, IMAGE_SIGN = 6, 7, 8, 9, 10
 #: Each row's coefficient of each offset (rows x offsets) and its segment (rows x offsets x
-#: 6, ``_segment``), which depend on the lattice alone (``stencil_segments``).
+#: 3, ``_segment``), which depend on the lattice alone (``stencil_segments``).
 COEFFICIENT, SEGMENT = 11, 12
 #: Each row's fast run and its row pairs' rows, each kind's weights by column class and row
 #: pair, and its classes' taps (``stencil._fast_rows``, ``stencil._classes``).
 RUN, ROW_PAIR_START, CLASS_WEIGHT, TAPS = 13, 14, 15, 16
 #: The rows each parallel task takes (int64, chunks + 1); each task's scratch (chunks x
-#: classes * longest row: its G, or a rank-one table's column sums of both fields, one in
-#: each half); each chunk's lattice columns, which its tiles cover.
+#: classes, at least 2, times the longest row and RANK_ONE_REACH beyond each end: its G,
+#: or a rank-one table's column sums of both fields, one in each half); each chunk's
+#: lattice columns, which its tiles cover.
 CHUNKS, SCRATCH, CHUNK_COLUMNS = 17, 18, 19
 #: The particles outside the fast runs and their terms (``stencil_edges``).
 EDGE_ROW_START, EDGE_PARTICLE, EDGE_TERM_START, EDGE_COLUMN, EDGE_VALUE = 20, 21, 22, 23, 24
@@ -278,28 +279,24 @@ TILE_WIDTH, SUM, FACTORS, LAG = 29, 30, 31, 32
 @nb.njit(inline="always")
 def _segment(op, r, kind, k, n):
     """Offset k of row r (n particles): (coefficient, index of column 0's source, first and
-    end column whose source lies inside its row, that row's first particle, its length,
-    the column shift).  No source row: coefficient 0 over the whole row, reading the row
-    itself."""
+    end column whose source lies inside its row).  No source row: coefficient 0 over the
+    whole row, reading the row itself."""
     g = op[OFFSET_DY][kind, k]
     r2 = op[SOURCE_ROW][r, g]
-    start = np.int64(op[ROW_START][r])
     if r2 < 0:
-        return 0.0, start, np.int64(0), n, start, n, np.int64(0)
-    first = np.int64(op[ROW_START][r2])
+        return 0.0, np.int64(op[ROW_START][r]), np.int64(0), n
     length = np.int64(op[ROW_LENGTH][r2])
     shift = op[ROW_X0][r] + op[OFFSET_DX][kind, k] - op[ROW_X0][r2]
     a = min(max(np.int64(0), -shift), n)
     b = max(min(n, length - shift), a)
-    return op[SOURCE_SIGN][r, g] * op[WEIGHT][kind, k], first + shift, a, b, first, length, shift
+    return op[SOURCE_SIGN][r, g] * op[WEIGHT][kind, k], np.int64(op[ROW_START][r2]) + shift, a, b
 
 
 @nb.njit(inline="always")
 def _stored_segment(op, r, k):
     """``_segment`` of offset k of row r, as ``stencil_segments`` stored it."""
     seg = op[SEGMENT]
-    return (op[COEFFICIENT][r, k], seg[r, k, 0], seg[r, k, 1], seg[r, k, 2], seg[r, k, 3], seg[r, k, 4],
-            seg[r, k, 5])
+    return op[COEFFICIENT][r, k], seg[r, k, 0], seg[r, k, 1], seg[r, k, 2]
 
 
 @nb.njit(inline="always")
@@ -437,7 +434,7 @@ def _rank_one_columns(op, r, field, g, at, first, end):
 
 @nb.njit(inline="always")
 def _across(a0, a1, a2, d, g, c, f):
-    """L f at the column c of ``g`` (``_columns``), f the particle's own value."""
+    """L f at the index c of ``g`` (``_rank_one_columns``), f the particle's own value."""
     return (a0 * g[c] + (a1 * (g[c - _ONE] + g[c + _ONE]) + a2 * (g[c - _TWO] + g[c + _TWO]))) + d * f
 
 
@@ -492,22 +489,20 @@ _REACH = np.uint64(RANK_ONE_REACH)
 
 @nb.njit(cache=True)
 def stencil_segments(op):
-    """Each row's segment of each offset (``_segment``: its coefficient, and the index of
-    column 0's source, first and end column inside the source row, that row's first
-    particle, its length and the column shift), from which the set-up lists every term
-    (``_source``)."""
+    """Each row's segment of each offset (``_segment``: its coefficient, the index of column
+    0's source, and the first and end column inside the source row), which the sum offset
+    by offset reads (``_by_offset``) and ``stencil_entries`` counts from."""
     rows_total = op[ROW_START].size
     count = op[WEIGHT].shape[1]
     coefficient = np.zeros((rows_total, count))
-    segment = np.zeros((rows_total, count, 6), dtype=np.int64)
+    segment = np.zeros((rows_total, count, 3), dtype=np.int64)
     for r in range(rows_total):
         kind = op[ROW_KIND][r]
         n = np.int64(op[ROW_LENGTH][r])
         for k in range(count):
-            c, base, a, b, first, length, shift = _segment(op, r, kind, k, n)
+            c, base, a, b = _segment(op, r, kind, k, n)
             coefficient[r, k] = c
             segment[r, k, 0], segment[r, k, 1], segment[r, k, 2] = base, a, b
-            segment[r, k, 3], segment[r, k, 4], segment[r, k, 5] = first, length, shift
     return coefficient, segment
 
 
@@ -563,7 +558,7 @@ def _rank_one_update(op, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out
     not read the source array."""
     a0, a1, a2, d = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2], op[FACTORS][3]
     start, n = op[ROW_START][r], op[ROW_LENGTH][r]
-    other = np.uint64(g.size // 2)  # w's columns: a row of any length fits in half the scratch
+    other = np.uint64(g.size // 2)  # w's columns (the scratch's second half: ``op[SCRATCH]``)
     end = np.int64(n) + RANK_ONE_REACH
     _rank_one_columns(op, r, theta, g, _ZERO, -RANK_ONE_REACH, end)
     if w.size == 0 and sourced:
@@ -755,10 +750,10 @@ def stencil_padding(op):
     """A rank-one table's padded columns (``_rank_one_columns``): each row's columns in
     [-RANK_ONE_REACH, length + RANK_ONE_REACH) outside its fast ones (``op[RUN][r, 2:]``),
     and for each the particle and sign of each of the five values it sums, in
-    ``_columns``' order (the row itself, then the rows 1 above and below, then 2), as
+    ``_columns``' order (the row itself, then the rows +1 and -1, then +2 and -2), as
     ``_padded_source`` finds them (a held value: particle 0, sign 0).  Returns (first
     entry of each row (rows + 1), column, particles (entries x 5), signs (entries x 5))."""
-    rows_total, reach = op[ROW_START].size, RANK_ONE_REACH
+    rows_total, reach, mid = op[ROW_START].size, RANK_ONE_REACH, (op[SOURCE_ROW].shape[1] - 1) // 2
     total = 0
     for r in range(rows_total):
         total += np.int64(op[ROW_LENGTH][r]) + 2 * reach - max(op[RUN][r, 3] - op[RUN][r, 2], 0)
@@ -766,7 +761,6 @@ def stencil_padding(op):
     column = np.empty(total, dtype=np.int64)
     particle = np.zeros((total, 5), dtype=np.uint64)
     sign = np.zeros((total, 5))
-    order = (reach, reach + 1, reach - 1, reach + 2, reach - 2)  # SOURCE_ROW's columns
     j = 0
     for r in range(rows_total):
         row_ptr[r] = j
@@ -775,8 +769,9 @@ def stencil_padding(op):
             if low <= c < high:
                 continue
             column[j] = c
-            for m in range(5):
-                q, s = _padded_source(op, r, order[m], op[ROW_X0][r] + c)
+            for m in range(5):  # the row, then each pair e's rows as ``_columns`` sums them: +e, -e
+                e, side = (m + 1) // 2, (m + 1) % 2
+                q, s = _padded_source(op, r, mid + e - 2 * e * side, op[ROW_X0][r] + c)
                 if q >= 0:
                     particle[j, m], sign[j, m] = q, s
             j += 1
@@ -864,7 +859,7 @@ def stencil_entries(op, direct):
         lo, hi, reading = np.int64(0), n, 0
         all_direct = True
         for k in range(count):
-            c, _, a, b, _, _, _ = _stored_segment(op, r, k)
+            c, _, a, b = _stored_segment(op, r, k)
             if c != 0.0:
                 reading += 1
                 lo, hi = max(lo, a), min(hi, b)

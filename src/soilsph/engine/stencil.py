@@ -3,13 +3,13 @@
 On the rectangular and staggered lattices every domain particle sees its neighbours at
 the same offsets with the same weights, so L is one small table of (offset, weight) per
 kind of row, applied row by row to the fields as the geometry stores them
-(``geometry.Lattice``); away from the edges, as a product of one factor per axis where
-the table is one (``_rank_one``: the Gaussian's at h = spacing), else by the table's symmetry
-(``_classes``) where that halves the arithmetic of one product per offset. What lies
-beyond the domain is padding: held particles read as zero (their value in the engine's
-variables), mirror images as their carrier's value times their edge's sign. Both enter
-the diagonal exactly as in ``operator.assemble``, so the two paths are the same operator
-to round-off.
+(``geometry.Lattice``): over whole rows as a product of one factor per axis where the
+table is one (``_rank_one``: the Gaussian's at h = spacing); else, away from the edges,
+by the table's symmetry (``_classes``) where that halves the arithmetic of one product
+per offset, and the edge particles' terms as listed at set-up. What lies beyond the
+domain is padding: held particles read as zero (their value in the engine's variables),
+mirror images as their carrier's value times their edge's sign. Both enter the diagonal
+exactly as in ``operator.assemble``, so the two paths are the same operator to round-off.
 
 The corrected operator needs no factor per particle here: each particle's factor is
 2 dim / sum_j V_j c_ij r_ij^2, and on a lattice whose every point within reach is present
@@ -162,7 +162,8 @@ class Stencil(LinearOperator):
         return float(np.max(np.abs(self.weights.diagonal) + np.abs(self.weights.weight).sum(axis=1)))
 
     def with_tile(self, width: int) -> Stencil:
-        """The same stencil going through its rows ``width`` columns at a time (same bits)."""
+        """The same stencil going through its rows ``width`` columns at a time (same bits);
+        a rank-one table's Euler step goes through whole rows whatever the width."""
         return self._rebuilt(how=int(self.loop_args[loops.SUM]), tile=width)
 
     def with_sum(self, how: int) -> Stencil:
@@ -343,8 +344,9 @@ def _loop_args(lat: Lattice, tab: Table, source_row: np.ndarray, source_sign: np
         run[:, 0], run[:, 1] = 0, lat.row_length
     bounds = _chunks(start, int(lat.row_length.sum()))
     longest = int(lat.row_length.max())
-    # Room for a rank-one table's columns of both fields, each reaching beyond the row's ends.
-    scratch = np.zeros((bounds.size - 1, taps.shape[1] * (longest + 2 * loops.RANK_ONE_REACH)))
+    # Each class's G, or a rank-one table's columns of both fields, one in each half, each
+    # reaching beyond the row's ends.
+    scratch = np.zeros((bounds.size - 1, max(taps.shape[1], 2) * (longest + 2 * loops.RANK_ONE_REACH)))
     op.update({loops.RUN: run, loops.ROW_PAIR_START: base, loops.CLASS_WEIGHT: weights, loops.TAPS: taps,
                loops.CHUNKS: bounds, loops.SCRATCH: scratch, loops.CHUNK_COLUMNS: _columns(lat, run, bounds)})
     edges = (loops.EDGE_ROW_START, loops.EDGE_PARTICLE, loops.EDGE_TERM_START, loops.EDGE_COLUMN, loops.EDGE_VALUE)
