@@ -232,7 +232,7 @@ SOURCE_ROW, SOURCE_SIGN = 4, 5
 #: sign of the images beyond a row's first and last columns, 0 where beyond is held (2).
 OFFSET_DX, OFFSET_DY, WEIGHT, DIAGONAL, IMAGE_SIGN = 6, 7, 8, 9, 10
 #: Each row's coefficient of each offset (rows x offsets) and its segment (rows x offsets x
-#: 3, ``_segment``), which depend on the lattice alone (``stencil_segments``).
+#: 6, ``_segment``), which depend on the lattice alone (``stencil_segments``).
 COEFFICIENT, SEGMENT = 11, 12
 #: Each row's fast run and its row pairs' rows, each kind's weights by column class and row
 #: pair, and its classes' taps (``stencil._fast_rows``, ``stencil._classes``).
@@ -279,24 +279,28 @@ TILE_WIDTH, SUM, FACTORS, LAG = 29, 30, 31, 32
 @nb.njit(inline="always")
 def _segment(op, r, kind, k, n):
     """Offset k of row r (n particles): (coefficient, index of column 0's source, first and
-    end column whose source lies inside its row).  No source row: coefficient 0 over the
-    whole row, reading the row itself."""
+    end column whose source lies inside its row, that row's first particle, its length,
+    the column shift).  No source row: coefficient 0 over the whole row, reading the row
+    itself."""
     g = op[OFFSET_DY][kind, k]
     r2 = op[SOURCE_ROW][r, g]
+    start = np.int64(op[ROW_START][r])
     if r2 < 0:
-        return 0.0, np.int64(op[ROW_START][r]), np.int64(0), n
+        return 0.0, start, np.int64(0), n, start, n, np.int64(0)
+    first = np.int64(op[ROW_START][r2])
     length = np.int64(op[ROW_LENGTH][r2])
     shift = op[ROW_X0][r] + op[OFFSET_DX][kind, k] - op[ROW_X0][r2]
     a = min(max(np.int64(0), -shift), n)
     b = max(min(n, length - shift), a)
-    return op[SOURCE_SIGN][r, g] * op[WEIGHT][kind, k], np.int64(op[ROW_START][r2]) + shift, a, b
+    return op[SOURCE_SIGN][r, g] * op[WEIGHT][kind, k], first + shift, a, b, first, length, shift
 
 
 @nb.njit(inline="always")
 def _stored_segment(op, r, k):
     """``_segment`` of offset k of row r, as ``stencil_segments`` stored it."""
     seg = op[SEGMENT]
-    return op[COEFFICIENT][r, k], seg[r, k, 0], seg[r, k, 1], seg[r, k, 2]
+    return (op[COEFFICIENT][r, k], seg[r, k, 0], seg[r, k, 1], seg[r, k, 2], seg[r, k, 3], seg[r, k, 4],
+            seg[r, k, 5])
 
 
 @nb.njit(inline="always")
@@ -489,20 +493,22 @@ _REACH = np.uint64(RANK_ONE_REACH)
 
 @nb.njit(cache=True)
 def stencil_segments(op):
-    """Each row's segment of each offset (``_segment``: its coefficient, the index of column
-    0's source, and the first and end column inside the source row), which the sum offset
-    by offset reads (``_by_offset``) and ``stencil_entries`` counts from."""
+    """Each row's segment of each offset (``_segment``: its coefficient, and the index of
+    column 0's source, first and end column inside the source row, that row's first
+    particle, its length and the column shift), from which the set-up lists every term
+    (``_source``)."""
     rows_total = op[ROW_START].size
     count = op[WEIGHT].shape[1]
     coefficient = np.zeros((rows_total, count))
-    segment = np.zeros((rows_total, count, 3), dtype=np.int64)
+    segment = np.zeros((rows_total, count, 6), dtype=np.int64)
     for r in range(rows_total):
         kind = op[ROW_KIND][r]
         n = np.int64(op[ROW_LENGTH][r])
         for k in range(count):
-            c, base, a, b = _segment(op, r, kind, k, n)
+            c, base, a, b, first, length, shift = _segment(op, r, kind, k, n)
             coefficient[r, k] = c
             segment[r, k, 0], segment[r, k, 1], segment[r, k, 2] = base, a, b
+            segment[r, k, 3], segment[r, k, 4], segment[r, k, 5] = first, length, shift
     return coefficient, segment
 
 
@@ -724,7 +730,9 @@ def _row_dot(x, y, first, n):
 def _padded_source(op, r, k, x):
     """(particle, sign) of what row r reads at its row offset k (``op[SOURCE_ROW]``'s
     column) and lattice column x: the particle itself (sign 1), an image's carrier with
-    the image's signs, or (-1, 0) where held."""
+    the image's signs, or (-1, 0) where held.  The rule ``_source`` applies from the stored
+    segments, for a lattice column rather than an offset; ``_source`` built on this one
+    made counting the entries at 1e6 particles 0.09 s against 0.002 (docs/measurements.md)."""
     r2 = op[SOURCE_ROW][r, k]
     if r2 < 0:
         return np.int64(-1), 0.0
@@ -740,9 +748,16 @@ def _padded_source(op, r, k, x):
 @nb.njit(inline="always")
 def _source(op, r, k, t):
     """(particle, coefficient) that offset k of column t of row r reads; particle -1: held."""
-    kind = op[ROW_KIND][r]
-    j, sign = _padded_source(op, r, op[OFFSET_DY][kind, k], op[ROW_X0][r] + t + op[OFFSET_DX][kind, k])
-    return j, sign * op[WEIGHT][kind, k]
+    c, base, a, b, first, length, shift = _stored_segment(op, r, k)
+    if c == 0.0:
+        return np.int64(-1), 0.0
+    if t < a:
+        c *= op[IMAGE_SIGN][0]
+        return (first - 1 - (t + shift), c) if c != 0.0 else (np.int64(-1), 0.0)
+    if t >= b:
+        c *= op[IMAGE_SIGN][1]
+        return (first + 2 * length - 1 - (t + shift), c) if c != 0.0 else (np.int64(-1), 0.0)
+    return base + t, c
 
 
 @nb.njit(cache=True)
@@ -859,7 +874,7 @@ def stencil_entries(op, direct):
         lo, hi, reading = np.int64(0), n, 0
         all_direct = True
         for k in range(count):
-            c, _, a, b = _stored_segment(op, r, k)
+            c, _, a, b, _, _, _ = _stored_segment(op, r, k)
             if c != 0.0:
                 reading += 1
                 lo, hi = max(lo, a), min(hi, b)
