@@ -85,7 +85,7 @@ def stencil_step_bytes(n: int) -> int:
     """Bytes one coupled explicit step on the stencil moves, nominally: the source and both
     fields read, both fields written (the weights are a table that stays in cache).  A
     rank-one stencil moves fewer: it reads the source only on the rows that have one, and
-    moves the fields once for each pair of steps."""
+    moves the fields once for the several steps of a pass over the rows."""
     return n * 8 + n * 2 * 8 + n * 2 * 8
 
 
@@ -380,7 +380,7 @@ def table(rows, bandwidths, refused=()) -> str:
          "as a user would write it.  Speeds are in millions of particle-steps per second, "
          f"each the best of {rounds} rounds that visit every size and variant in turn.  A "
          "ratio above 100 % means the data stayed in cache, or, on the stencil, that its "
-         "steps taken two to a pass over the rows moved the fields once for both."),
+         "steps taken several to a pass over the rows moved the fields once for all of them."),
         "",
         ("| particles | variant | bytes per particle-step | bound (M/s) | engine, 1 thread (M/s) | "
          "engine, 2 threads (M/s) | scipy.sparse (M/s) | engine / scipy | engine / CSR float64 (2 threads) | "

@@ -174,17 +174,22 @@ def test_neither_the_tiles_nor_the_chunks_change_a_bit(arrangement, how, monkeyp
 
 
 @pytest.mark.parametrize("chunks", [1, 2, 3, 64])
-def test_two_steps_at_a_time_give_the_bits_of_one_at_a_time(chunks, monkeypatch):
-    """A rank-one table takes its Euler steps in pairs, one pass over the rows for both:
-    the same bits as one step per call, for an even and an odd count, with and without
-    moisture, on every lattice it sums and however many chunks of rows share the pass
-    (64: more than there are rows).  A longer lag than the stencil's reach changes no bit
-    either; a shorter one would (``stencil._loop_args`` measures it)."""
+def test_several_steps_at_a_time_give_the_bits_of_one_at_a_time(chunks, monkeypatch):
+    """A rank-one table takes its Euler steps several to a pass over the rows: the same
+    bits as one step per call, for counts that leave an even and an odd remainder, with
+    and without moisture, on every lattice it sums and however many chunks of rows share
+    the pass (64: more than there are rows, which leaves one step to a pass).  A longer
+    lag than the stencil's reach changes no bit either; a shorter one would
+    (``stencil._loop_args`` measures it)."""
     monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", chunks)
     for arrangement in ("rectangular", *EDGES, WIDE):
-        op = build(lattice(arrangement, "gaussian", 1.0, spacing=0.05), "gaussian", 1.0, path="stencil")
+        op = build(lattice(arrangement, "gaussian", 1.0, spacing=0.02), "gaussian", 1.0, path="stencil")
         assert op.loop_args[loops.SUM] == loops.BY_RANK_ONE and op.loop_args[loops.CHUNKS].size == chunks + 1
         assert op.loop_args[loops.LAG] == 2  # the table reaches two rows, images included
+        # Chunks of at least 14 rows take full passes of four steps; the strip's three
+        # chunks of 10 rows, passes of three (zones that just meet); 64 chunks, one step.
+        most = 1 if chunks == 64 else 3 if (arrangement, chunks) == (WIDE, 3) else loops.STEPS_PER_PASS
+        assert loops.STEPS_PER_PASS == 4 and loops._steps_per_pass(op.loop_args) == most
         longer = replace(op, loop_args=tuple(np.int64(3) if k == loops.LAG else entry
                                              for k, entry in enumerate(op.loop_args)))
         n = op.size
@@ -192,7 +197,7 @@ def test_two_steps_at_a_time_give_the_bits_of_one_at_a_time(chunks, monkeypatch)
         th0, w0 = rng.random(n), rng.random(n)
         src = np.where(np.arange(n) < n // 3, rng.random(n), 0.0)
         dt = 0.5 / op.gershgorin_bound()
-        for moist, steps in ((True, 7), (True, 6), (False, 7), (False, 6)):
+        for moist, steps in ((True, 11), (True, 6), (False, 7), (False, 10)):
             runs = []
             for stepper, per_call in ((op, steps), (longer, steps), (op, 1)):
                 th, w = th0.copy(), w0.copy() if moist else None

@@ -250,7 +250,7 @@ PAD_ROW_START, PAD_COLUMN, PAD_SOURCE, PAD_SIGN = 25, 26, 27, 28
 #: The tile width in lattice columns (``stencil.TILE``); how the fast run is summed
 #: (BY_OFFSET, BY_SYMMETRY or BY_RANK_ONE, below); the rank-one table's factors a0, a1,
 #: a2 and its centre's share d - a0^2 (``stencil._rank_one``), else 0; the lag, the
-#: farthest any row reads from itself, in rows (``_rank_one_steps``).
+#: farthest any row reads from itself, in rows (``_rank_one_pass``).
 TILE_WIDTH, SUM, FACTORS, LAG = 29, 30, 31, 32
 #
 # Where every row the stencil reads is a lattice row holding the columns it needs (all but
@@ -595,25 +595,51 @@ def _rank_one_update(op, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out
 
 
 @nb.njit(inline="always")
-def _rank_one_steps(op, c, mode, g, lam, d_w, d_t, source, sourced, dt, theta, w, work_theta, work_w):
-    """Explicit Euler steps of chunk c's rows for a rank-one table, row by row: one step,
-    fields to work (``mode`` 0), or two in one pass over the rows, while the rows the
-    second step reads are still in cache (1, then 2).  The pass takes the first step of
-    row r (fields to work), then the second of row r - lag (work to fields), whose rows
-    within ``lag`` the first has just written and whose own first step no later row
-    needs.  The rows within ``lag`` of the chunk's ends take their second step in a pass
-    of their own (mode 2), after every chunk's first: the next chunk's rows read them."""
-    first, end, lag = op[CHUNKS][c], op[CHUNKS][c + 1], op[LAG]
-    count = 2 if mode == 1 else 1  # not a constant: the row's code is not copied per step
-    for r in range(first, end):
-        for s in range(count):
-            second = s == 1 or mode == 2
-            x = r - lag if s == 1 else r
-            inner = first + lag <= x < end - lag
-            if not second or (mode == 1 and inner) or (mode == 2 and not inner):
-                a_theta, a_w, b_theta, b_w = (work_theta, work_w, theta, w) if second else \
-                    (theta, w, work_theta, work_w)
+def _rank_one_pass(op, c, fill, count, g, lam, d_w, d_t, source, sourced, dt, theta, w, work_theta, work_w):
+    """``count`` explicit Euler steps of chunk c's rows for a rank-one table in one pass over
+    them, the buffers taking turns (fields to work, work to fields, ...), so that the
+    fields cross memory once for all of them.  Step s of row r - s lag follows step s - 1
+    of row r - (s - 1) lag: the rows it reads (within ``lag``) hold step s - 1 and no row
+    still to be read has step s + 1.  Near a boundary between chunks step s leaves the s
+    lag rows on each side, whose neighbours the other chunk's thread writes; they take
+    their steps in a second pass (``fill``), step by step, each chunk those at its first
+    row, after every chunk's first pass.  A chunk must span (2 count - 1) lag rows
+    (``_steps_per_pass``)."""
+    bounds, lag = op[CHUNKS], op[LAG]
+    last = bounds.size - 2
+    first, end = bounds[c], bounds[c + 1]
+    # One call site for the row's step (each is a copy of its code): (i, j) are the row
+    # and the step in the first pass, the step and the row from the zone's start in the
+    # second.
+    outer = range(first, end + (count - 1) * lag) if not fill else range(1 if c > 0 else count, count)
+    for i in outer:
+        inner = count if not fill else 2 * i * lag
+        for j in range(inner):
+            s, x = (j, i - j * lag) if not fill else (i, first - i * lag + j)
+            low = first + s * lag if c > 0 and not fill else 0
+            high = end - s * lag if c < last and not fill else bounds[last + 1]
+            if low <= x < high:
+                a_theta, a_w, b_theta, b_w = (theta, w, work_theta, work_w) if s % 2 == 0 else \
+                    (work_theta, work_w, theta, w)
                 _rank_one_update(op, x, g, lam, d_w, d_t, source, sourced[x], dt, a_theta, a_w, b_theta, b_w)
+
+
+#: A rank-one table's explicit steps per pass over the rows (``_rank_one_pass``), fewer
+#: where the chunks are too short for them.  Each pass moves the fields once; the rows
+#: its steps keep in cache grow with it (docs/measurements.md).
+STEPS_PER_PASS = 4
+
+
+@nb.njit(inline="always")
+def _steps_per_pass(op):
+    """The most steps a pass of a rank-one table can take, up to ``STEPS_PER_PASS``, with
+    every chunk spanning (2 count - 1) lag rows (one pass, where one chunk has them all)."""
+    bounds, lag = op[CHUNKS], op[LAG]
+    count = STEPS_PER_PASS
+    for c in range(bounds.size - 1 if bounds.size > 2 else 0):
+        while count > 1 and bounds[c + 1] - bounds[c] < (2 * count - 1) * lag:
+            count -= 1
+    return count
 
 
 @nb.njit(inline="always")
@@ -644,10 +670,10 @@ def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, 
     """n_steps explicit Euler steps of the paper's (9)-(10) in place, as ``euler_coupled``
     (heat alone: w and work_w empty); the buffers swap roles each step."""
     bounds = op[CHUNKS]
-    # A rank-one table takes its steps two at a time (``_rank_one_steps``): its step is
-    # bounded by the bytes it moves, and the pair moves the fields once.  It reads the
-    # source only on the rows that have one, marked at each call (a schedule changes the
-    # source between calls), not at each step.
+    # A rank-one table takes its steps several to a pass (``_rank_one_pass``): on the
+    # largest lattices its step is bounded by the bytes it moves, and the pass moves the
+    # fields once.  It reads the source only on the rows that have one, marked at each
+    # call (a schedule changes the source between calls), not at each step.
     rank_one = op[SUM] == BY_RANK_ONE
     sourced = np.zeros(op[ROW_START].size if rank_one else 0, dtype=np.bool_)
     for r in nb.prange(sourced.size):
@@ -655,19 +681,21 @@ def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, 
             if source[op[ROW_START][r] + t] != 0.0:
                 sourced[r] = True
                 break
-    pairs = n_steps // 2 if rank_one else 0
-    single = n_steps - 2 * pairs
-    for k in range(2 * pairs + single):
-        half = k - 2 * pairs
-        a_theta, a_w, b_theta, b_w = (theta, w, work_theta, work_w) if half < 0 or half % 2 == 0 else \
-            (work_theta, work_w, theta, w)
-        mode = 1 + k % 2 if half < 0 else 0
-        for c in nb.prange(bounds.size - 1):  # one loop: each is a copy of the row's code
-            if rank_one:
-                _rank_one_steps(op, c, mode, op[SCRATCH][c], lam, d_w, d_t, source, sourced, dt, a_theta, a_w, b_theta, b_w)
-            else:
-                _euler_chunk(op, c, op[SCRATCH][c], lam, d_w, d_t, source, dt, a_theta, a_w, b_theta, b_w)
-    if single % 2 == 1:
+    most = _steps_per_pass(op) if rank_one else 1
+    done, odd = 0, False
+    while done < n_steps:
+        count = min(most, n_steps - done)
+        a_theta, a_w, b_theta, b_w = (work_theta, work_w, theta, w) if odd else (theta, w, work_theta, work_w)
+        for fill in range(2 if count > 1 and bounds.size > 2 else 1):
+            for c in nb.prange(bounds.size - 1):  # one loop: each is a copy of the row's code
+                if rank_one:
+                    _rank_one_pass(op, c, fill == 1, count, op[SCRATCH][c], lam, d_w, d_t, source, sourced, dt,
+                                   a_theta, a_w, b_theta, b_w)
+                else:
+                    _euler_chunk(op, c, op[SCRATCH][c], lam, d_w, d_t, source, dt, a_theta, a_w, b_theta, b_w)
+        done += count
+        odd ^= count % 2 == 1
+    if odd:
         theta[:] = work_theta
         w[:] = work_w
 
