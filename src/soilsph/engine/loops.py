@@ -604,20 +604,23 @@ def _rank_one_pass(op, c, fill, count, g, lam, d_w, d_t, source, sourced, dt, th
     lag rows on each side, whose neighbours the other chunk's thread writes; they take
     their steps in a second pass (``fill``), step by step, each chunk those at its first
     row, after every chunk's first pass.  A chunk must span (2 count - 1) lag rows
-    (``_steps_per_pass``)."""
+    (``_steps_per_pass``), so that the zone at its first row, with the rows it reads, stays
+    clear of the zone at its end, which another thread fills."""
     bounds, lag = op[CHUNKS], op[LAG]
     last = bounds.size - 2
-    first, end = bounds[c], bounds[c + 1]
-    # One call site for the row's step (each is a copy of its code): (i, j) are the row
-    # and the step in the first pass, the step and the row from the zone's start in the
-    # second.
+    first, end, rows = bounds[c], bounds[c + 1], bounds[last + 1]
+    # One call site for the row's step (each is a copy of its code).  In the first pass
+    # i is the row that step 0 reaches and step j takes row i - j lag; in the second, i is
+    # the step and j the row from the zone's start.  The first pass holds each step to the
+    # chunk's rows less s lag at each boundary with another chunk; a zone lies within the
+    # rows, so the second needs no bounds.
     outer = range(first, end + (count - 1) * lag) if not fill else range(1 if c > 0 else count, count)
     for i in outer:
         inner = count if not fill else 2 * i * lag
         for j in range(inner):
             s, x = (j, i - j * lag) if not fill else (i, first - i * lag + j)
             low = first + s * lag if c > 0 and not fill else 0
-            high = end - s * lag if c < last and not fill else bounds[last + 1]
+            high = end - s * lag if c < last and not fill else rows
             if low <= x < high:
                 a_theta, a_w, b_theta, b_w = (theta, w, work_theta, work_w) if s % 2 == 0 else \
                     (work_theta, work_w, theta, w)
@@ -633,7 +636,8 @@ STEPS_PER_PASS = 4
 @nb.njit(inline="always")
 def _steps_per_pass(op):
     """The most steps a pass of a rank-one table can take, up to ``STEPS_PER_PASS``, with
-    every chunk spanning (2 count - 1) lag rows (one pass, where one chunk has them all)."""
+    every chunk spanning (2 count - 1) lag rows; one chunk always takes
+    ``STEPS_PER_PASS``: it has no boundary to fill."""
     bounds, lag = op[CHUNKS], op[LAG]
     count = STEPS_PER_PASS
     for c in range(bounds.size - 1 if bounds.size > 2 else 0):
