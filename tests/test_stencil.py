@@ -210,6 +210,95 @@ def test_several_steps_at_a_time_give_the_bits_of_one_at_a_time(chunks, monkeypa
                         np.testing.assert_array_equal(one, two)
 
 
+def _schedule(bounds, lag, count):
+    """Every row step the passes of ``count`` steps take on chunks ``bounds`` (``loops.
+    _rank_one_pass`` run as Python, the row's step recorded): (pass, chunk, row, buffer
+    read, buffer written), buffers 0 (the fields) and 1 (work)."""
+    op = [None] * (loops.LAG + 1)
+    op[loops.CHUNKS], op[loops.LAG] = np.asarray(bounds, dtype=np.int64), np.int64(lag)
+    a, b = np.zeros(1), np.zeros(1)
+    taken = []
+
+    def record(op, x, g, lam, d_w, d_t, source, sourced, dt, read_theta, read_w, out_theta, out_w):
+        taken.append((fill, c, int(x), int(read_theta is b), int(out_theta is b)))
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(loops, "_rank_one_update", record)
+        for fill in (False, True):
+            for c in range(len(bounds) - 1):
+                loops._rank_one_pass.py_func(op, c, fill, count, None, 0, 0, 0, None, np.zeros(bounds[-1], bool),
+                                             0, a, a, b, b)
+    return taken
+
+
+SCHEDULES = [((0, 13), 2, 4), ((0, 14, 28), 2, 4), ((0, 14, 31, 45), 2, 4), ((0, 20, 35, 49), 2, 4),
+             ((0, 10, 20, 30), 2, 3), ((0, 15, 30), 3, 3), ((0, 3, 6, 9), 1, 2), ((0, 5, 5, 12), 0, 4),
+             ((0, 9, 17), 1, 4), ((0, 7, 14), 2, 1)]
+
+
+def _faults(taken, rows, lag, count):
+    """What is wrong with a schedule ``taken`` (``_schedule``): taken in order, chunk after
+    chunk, each row step must read its rows within ``lag`` at the step before, overwrite
+    no newer value, and in the end every row must have taken every step once; in each
+    pass, no chunk may write a row of a buffer that another reads or writes (so the chunks
+    may run in any order or at once)."""
+    faults = []
+    held = [[0] * rows, [None] * rows]  # the step each buffer's row holds
+    steps = [0] * rows
+    for fill, c, x, read, write in taken:
+        s = steps[x]
+        if read != s % 2 or write != 1 - read or held[write][x] not in (None, s - 1):
+            faults.append(f"step {s} of row {x} reads buffer {read}, writes {write} over step {held[write][x]}")
+        stale = [y for y in range(max(0, x - lag), min(rows, x + lag + 1)) if held[read][y] != s]
+        if stale:
+            faults.append(f"step {s} of row {x} reads rows {stale} not at step {s}")
+        held[write][x], steps[x] = s + 1, s + 1
+    if steps != [count] * rows:
+        faults.append(f"rows end at steps {steps}")
+    touched = {}
+    for fill, c, x, read, write in taken:
+        for y in range(max(0, x - lag), min(rows, x + lag + 1)):
+            touched.setdefault((fill, read, y), set()).add((False, c))
+        touched.setdefault((fill, write, x), set()).add((True, c))
+    for (fill, buffer, y), by in touched.items():
+        writers = {c for writes, c in by if writes}
+        if writers and {c for _, c in by} != writers or len(writers) > 1:
+            faults.append(f"pass {int(fill)}: chunks {sorted(c for _, c in by)} share row {y} of buffer {buffer}")
+    return faults
+
+
+@pytest.mark.parametrize("bounds, lag, count", SCHEDULES)
+def test_a_pass_of_several_steps_takes_every_row_step_once_in_order_and_without_a_race(bounds, lag, count):
+    """The schedule itself, which bits alone cannot prove free of races (the threads that
+    run it may happen not to meet): chunks of (2 count - 1) lag rows and longer, of
+    unequal lengths, empty, and a lag of 0 (``_faults``)."""
+    assert _steps_per_pass(bounds, lag) >= count
+    assert _faults(_schedule(bounds, lag, count), bounds[-1], lag, count) == []
+
+
+def test_the_schedule_check_finds_a_chunk_too_short_and_a_pass_left_out():
+    """``_faults`` can fail: a chunk between two others of 2 (count - 1) lag - 1 rows (11;
+    ``_steps_per_pass`` asks for lag rows more than the 12 that work) reads a row its
+    neighbour's zone has moved on, and without the second pass rows miss steps."""
+    assert _faults(_schedule((0, 14, 26, 40), 2, 4), 40, 2, 4) == []
+    assert any("not at step 3" in f for f in _faults(_schedule((0, 14, 25, 39), 2, 4), 39, 2, 4))
+    first_pass_only = [t for t in _schedule((0, 14, 28), 2, 4) if not t[0]]
+    assert any("rows end at steps" in f for f in _faults(first_pass_only, 28, 2, 4))
+
+
+def _steps_per_pass(bounds, lag):
+    return loops._steps_per_pass.py_func([np.asarray(bounds) if k == loops.CHUNKS else np.int64(lag)
+                                          if k == loops.LAG else None for k in range(loops.LAG + 1)])
+
+
+def test_a_chunk_one_row_short_of_a_pass_takes_fewer_steps():
+    """``_steps_per_pass`` asks each chunk for (2 count - 1) lag rows: one row less and the
+    pass takes one step fewer, and one chunk takes the most whatever its rows."""
+    most = _steps_per_pass
+    assert most((0, 14, 28), 2) == 4 and most((0, 14, 27), 2) == 3 and most((0, 13, 28), 2) == 3
+    assert most((0, 2, 4), 2) == 1 and most((0, 3), 2) == 4 and most((0, 0, 9), 0) == 4
+
+
 def test_each_table_is_summed_the_cheapest_way_and_every_way_agrees():
     """The Gaussian at ratio 1 fills the five-by-five square with a product of one factor
     per axis: it is summed as one (``stencil._rank_one``). Other tables are not, and a
