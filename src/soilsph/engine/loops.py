@@ -681,10 +681,12 @@ def stencil_euler(op, lam, d_w, d_t, source, dt, n_steps, theta, w, work_theta, 
     rank_one = op[SUM] == BY_RANK_ONE
     sourced = np.zeros(op[ROW_START].size if rank_one else 0, dtype=np.bool_)
     for r in nb.prange(sourced.size):
+        # Every value, not up to the first that is not zero: a loop that may stop early
+        # does not vectorise, and most rows have none (docs/measurements.md).
+        start, seen = op[ROW_START][r], False
         for t in range(op[ROW_LENGTH][r]):
-            if source[op[ROW_START][r] + t] != 0.0:
-                sourced[r] = True
-                break
+            seen |= source[start + t] != 0.0
+        sourced[r] = seen
     most = _steps_per_pass(op) if rank_one else 1
     done, odd = 0, False
     while done < n_steps:
