@@ -214,8 +214,7 @@ def _schedule(bounds, lag, count):
     """Every row step the passes of ``count`` steps take on chunks ``bounds`` (``loops.
     _rank_one_pass`` run as Python, the row's step recorded): (pass, chunk, row, buffer
     read, buffer written), buffers 0 (the fields) and 1 (work)."""
-    op = [None] * (loops.LAG + 1)
-    op[loops.CHUNKS], op[loops.LAG] = np.asarray(bounds, dtype=np.int64), np.int64(lag)
+    op = _chunked(bounds, lag)
     a, b = np.zeros(1), np.zeros(1)
     taken = []
 
@@ -286,9 +285,16 @@ def test_the_schedule_check_finds_a_chunk_too_short_and_a_pass_left_out():
     assert any("rows end at steps" in f for f in _faults(first_pass_only, 28, 2, 4))
 
 
+def _chunked(bounds, lag):
+    """A stencil tuple holding only the chunks of rows and the lag, all a pass's schedule
+    reads."""
+    op = [None] * (loops.LAG + 1)
+    op[loops.CHUNKS], op[loops.LAG] = np.asarray(bounds, dtype=np.int64), np.int64(lag)
+    return op
+
+
 def _steps_per_pass(bounds, lag):
-    return loops._steps_per_pass.py_func([np.asarray(bounds) if k == loops.CHUNKS else np.int64(lag)
-                                          if k == loops.LAG else None for k in range(loops.LAG + 1)])
+    return loops._steps_per_pass.py_func(_chunked(bounds, lag))
 
 
 def test_a_chunk_one_row_short_of_a_pass_takes_fewer_steps():
