@@ -85,8 +85,26 @@ def stencil_step_bytes(n: int) -> int:
     """Bytes one coupled explicit step on the stencil moves, nominally: the source and both
     fields read, both fields written (the weights are a table that stays in cache).  A
     rank-one stencil moves fewer: it reads the source only on the rows that have one, and
-    moves the fields once for the several steps of a pass over the rows."""
+    moves the fields once for the several steps of a pass over the rows
+    (``stencil_moved_bytes``)."""
     return n * 8 + n * 2 * 8 + n * 2 * 8
+
+
+def stencil_moved_bytes(n: int, sourced: int, per_pass: int, steps: int) -> float:
+    """Bytes per step the stencil moved in a timing of ``steps`` steps taken up to
+    ``per_pass`` to a pass over the rows: each pass brings both fields and their work
+    copies in and writes them back once (a copy's lines are read before they are
+    written), and reads the source on the ``sourced`` particles of the rows that have one
+    (``loops.stencil_euler``); the rows a pass works on stay in the core's cache."""
+    return math.ceil(steps / per_pass) * (n * 4 * 2 * 8 + sourced * 8) / steps
+
+
+def moved_bytes(row, variant: str, threads: int) -> float:
+    """Bytes per step a case moved as it was timed: CSR's are the bytes it must move."""
+    if variant != "stencil":
+        return bytes_per_step(row, variant)
+    steps = row["variants"][f"{variant}_{threads}"]["steps_per_timing"]
+    return stencil_moved_bytes(row["particles"], row["stencil_sourced"], row["stencil_steps_per_pass"], steps)
 
 
 def bytes_per_step(row, variant: str) -> int:
@@ -229,6 +247,7 @@ def _timing_cases(setup_rows):
     """Every (size, variant) to time, each a closure running ``steps`` steps."""
     import numba
 
+    from soilsph.engine import loops
     from soilsph.engine.integrators import euler_steps
     from soilsph.engine.operator import build
     from soilsph.run import build_system
@@ -263,6 +282,12 @@ def _timing_cases(setup_rows):
             one_thread[variant] = finals[0]
             row[f"step_bytes_{variant}"] = (step_bytes(n, op.nnz, op.weights.itemsize) if path == "csr"
                                             else stencil_step_bytes(n))
+            if path == "stencil":
+                args = op.loop_args
+                rank_one = args[loops.SUM] == loops.BY_RANK_ONE
+                row["stencil_steps_per_pass"] = int(loops._steps_per_pass.py_func(args)) if rank_one else 1
+                sourced = np.add.reduceat(system.source != 0.0, args[loops.ROW_START].astype(np.intp)) > 0
+                row["stencil_sourced"] = int(args[loops.ROW_LENGTH][sourced].sum())
         # The two paths on the same particles and steps: the stencil against CSR (float64).
         row["stencil_vs_csr"] = max(float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
                                     for a, b in zip(one_thread["stencil"], one_thread["csr_float64"]))
@@ -415,7 +440,12 @@ def table(rows, bandwidths, refused=()) -> str:
         "",
         (f"The same triad on one thread reads **{one_core / 1e9:.1f} GB/s** (best of {rounds}; "
          f"the rounds read {min(bandwidths[1]) / 1e9:.1f} to {one_core / 1e9:.1f} GB/s).  "
-         "Below, the bytes a step must move, per second of the engine's step.  A step that "
+         "Below, the bytes a step moved as it was timed, per second of the engine's step: on CSR "
+         "the bytes it must move; on the stencil, per pass over the rows, both fields and their "
+         "work copies in and out once and the source on the rows that have one, over the steps "
+         "of the pass (up to "
+         + ", ".join(sorted({str(r["stencil_steps_per_pass"]) for r in rows})) +
+         " here).  A step that "
          f"draws {MEMORY_BOUND_SHARE:.0%} of the triad or more is limited by memory; one that "
          "reads far less than one thread of the triad is limited by that core's work per "
          "particle (on CSR a gathered load of both fields and a multiply-add per neighbour "
@@ -430,7 +460,7 @@ def table(rows, bandwidths, refused=()) -> str:
     ]
     for r in rows:
         for variant, _, _ in VARIANTS:
-            read = [bytes_per_step(r, variant) / r["variants"][f"{variant}_{t}"]["seconds_per_step"] for t in (1, 2)]
+            read = [moved_bytes(r, variant, t) / r["variants"][f"{variant}_{t}"]["seconds_per_step"] for t in (1, 2)]
             lines.append(
                 f"| {r['particles']:,} | {variant} | {read[0] / 1e9:.1f} | {read[0] / one_core:.0%} | "
                 f"{read[1] / 1e9:.1f} | {read[1] / bandwidth:.0%} | {limit(read[0], read[1], one_core, bandwidth)} |")

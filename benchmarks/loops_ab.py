@@ -75,10 +75,12 @@ def main(argv=None) -> int:
     parser.add_argument("versions", nargs="+", help="loops.py files, each optionally :LLVM-OPTION")
     parser.add_argument("--size", type=float, default=1e6, help="particles (default 1e6)")
     parser.add_argument("--rounds", type=int, default=30, help="rounds of every version in turn (default 30)")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="steps per timing (default 20, or 6 from 5e6 particles on)")
     args = parser.parse_args(argv)
     specs = [spec.partition(":") for spec in args.versions]
-    if args.rounds < 1 or not math.isfinite(args.size) or args.size < 1e3:
-        parser.exit(2, "loops_ab: --rounds must be at least 1 and --size a number of at least 1e3\n")
+    if args.rounds < 1 or not math.isfinite(args.size) or args.size < 1e3 or (args.steps is not None and args.steps < 1):
+        parser.exit(2, "loops_ab: --rounds and --steps must be at least 1 and --size a number of at least 1e3\n")
     for path, _, option in specs:
         if not Path(path).is_file():
             parser.exit(2, f"loops_ab: no such file: {path}\n")
@@ -118,7 +120,7 @@ def main(argv=None) -> int:
     dt = 0.5 / op.gershgorin_bound() / system.largest_diffusivity
     coefficients = (system.thermal_diffusivity, system.moisture_diffusivity, system.thermal_moisture_diffusivity,
                     system.source, dt)
-    steps = 20 if n < 5e6 else 6
+    steps = args.steps or (20 if n < 5e6 else 6)
 
     def step(k, fields, count):
         modules[k].stencil_euler(tuples[k], *coefficients, count, *fields)

@@ -8,6 +8,15 @@ from conftest import ROOT
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 import bench  # noqa: E402  (a script of the repository, not of the package)
+from soilsph.engine import loops  # noqa: E402
+
+
+def test_the_stencil_moves_its_buffers_once_a_pass():
+    """Four buffers in and out once a pass (64 bytes a particle) and the source on its
+    rows, over the pass's steps: a timing of 10 steps at 4 to a pass takes 3 passes."""
+    assert bench.stencil_moved_bytes(1000, 100, 4, 8) == 2 * (64 * 1000 + 8 * 100) / 8
+    assert bench.stencil_moved_bytes(1000, 100, 4, 10) == 3 * (64 * 1000 + 8 * 100) / 10
+    assert bench.stencil_moved_bytes(1000, 0, 1, 3) == 64 * 1000
 
 
 def test_bench_writes_a_table_and_raw_numbers(tmp_path, capsys, monkeypatch):
@@ -31,6 +40,9 @@ def test_bench_writes_a_table_and_raw_numbers(tmp_path, capsys, monkeypatch):
         # The stencil moves the fields alone: less than CSR with either weights.
         assert r["step_bytes_stencil"] < r["step_bytes_csr_float32"] < r["step_bytes_csr_float64"]
         assert r["stencil_vs_csr"] <= 1e-12
+        # The scene's table is of rank one: its steps go several to a pass, near the source.
+        assert 1 <= r["stencil_steps_per_pass"] <= loops.STEPS_PER_PASS
+        assert 0 < r["stencil_sourced"] < r["particles"]
         for name in [f"{v}_{t}" for v in variants for t in (1, 2)] + ["scipy"]:
             assert r["variants"][name]["seconds_per_step"] > 0
         for path in ("csr", "stencil"):
