@@ -248,9 +248,10 @@ EDGE_ROW_START, EDGE_PARTICLE, EDGE_TERM_START, EDGE_COLUMN, EDGE_VALUE = 20, 21
 #: empty for the others.
 PAD_ROW_START, PAD_COLUMN, PAD_SOURCE, PAD_SIGN = 25, 26, 27, 28
 #: The tile width in lattice columns (``stencil.TILE``); how the fast run is summed
-#: (BY_OFFSET, BY_SYMMETRY or BY_RANK_ONE, below); the rank-one table's factors a0, a1,
-#: a2 and its centre's share d - a0^2 (``stencil._rank_one``), else 0; the lag, the
-#: farthest any row reads from itself, in rows (``_rank_one_pass``).
+#: (BY_OFFSET, BY_SYMMETRY or BY_RANK_ONE, below); a rank-one table's factors a1 / a0 and
+#: a2 / a0, the a0^2 that scales their sums back, and its centre's share d - a0^2
+#: (``stencil._rank_one``), else 0; the lag, the farthest any row reads from itself, in
+#: rows (``_rank_one_pass``).
 TILE_WIDTH, SUM, FACTORS, LAG = 29, 30, 31, 32
 #
 # Where every row the stencil reads is a lattice row holding the columns it needs (all but
@@ -400,20 +401,21 @@ def _by_offset(op, r, field, out, lo, hi):
 
 @nb.njit(inline="always")
 def _columns(op, r, field, g, o, low, m):
-    """g[o + t] = sum_dy a_|dy| f(row + dy, low + t) for t < m: the rank-one table's pass
-    down the columns of row r, from its row pairs' rows, where all five hold the columns."""
+    """g[o + t] = sum_dy (a_|dy| / a0) f(row + dy, low + t) for t < m: the rank-one table's
+    pass down the columns of row r, from its row pairs' rows, where all five hold the
+    columns.  Divided by a0, the row's own term needs no product."""
     base, a = op[ROW_PAIR_START], op[FACTORS]
     p0 = np.uint64(base[r, 0, 0] + low)
     p1, q1 = np.uint64(base[r, 1, 0] + low), np.uint64(base[r, 1, 1] + low)
     p2, q2 = np.uint64(base[r, 2, 0] + low), np.uint64(base[r, 2, 1] + low)
-    a0, a1, a2 = a[0], a[1], a[2]
+    c1, c2 = a[0], a[1]
     for t in range(m):
-        g[o + t] = a0 * field[p0 + t] + (a1 * (field[p1 + t] + field[q1 + t]) + a2 * (field[p2 + t] + field[q2 + t]))
+        g[o + t] = field[p0 + t] + (c1 * (field[p1 + t] + field[q1 + t]) + c2 * (field[p2 + t] + field[q2 + t]))
 
 
 @nb.njit(inline="always")
 def _rank_one_columns(op, r, field, g, at, first, end):
-    """g[at + c - first] = sum_dy a_|dy| F(row + dy, c) for the columns c in [first, end)
+    """g[at + c - first] = sum_dy (a_|dy| / a0) F(row + dy, c) for the columns c in [first, end)
     of row r (some beyond the row's ends), F the field padded as the stencil reads it:
     by ``_columns`` where all five rows hold the column (``op[RUN][r, 2:]``), elsewhere
     from the values set-up lists (``stencil_padding``), the same sum in the same order.
@@ -422,7 +424,7 @@ def _rank_one_columns(op, r, field, g, at, first, end):
     low = min(max(op[RUN][r, 2], first), end)
     high = max(min(op[RUN][r, 3], end), low)
     _columns(op, r, field, g, at + np.uint64(low - first), low, np.uint64(high - low))
-    a0, a1, a2 = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2]
+    c1, c2 = op[FACTORS][0], op[FACTORS][1]
     column, i, s = op[PAD_COLUMN], op[PAD_SOURCE], op[PAD_SIGN]
     for j in range(op[PAD_ROW_START][r], op[PAD_ROW_START][r + 1]):
         c = column[j]
@@ -433,13 +435,14 @@ def _rank_one_columns(op, r, field, g, at, first, end):
             f2 = s[j, 2] * field[i[j, 2]] if s[j, 2] != 0.0 else 0.0
             f3 = s[j, 3] * field[i[j, 3]] if s[j, 3] != 0.0 else 0.0
             f4 = s[j, 4] * field[i[j, 4]] if s[j, 4] != 0.0 else 0.0
-            g[at + np.uint64(c - first)] = a0 * f0 + (a1 * (f1 + f2) + a2 * (f3 + f4))
+            g[at + np.uint64(c - first)] = f0 + (c1 * (f1 + f2) + c2 * (f3 + f4))
 
 
 @nb.njit(inline="always")
-def _across(a0, a1, a2, d, g, c, f):
-    """L f at the index c of ``g`` (``_rank_one_columns``), f the particle's own value."""
-    return (a0 * g[c] + (a1 * (g[c - _ONE] + g[c + _ONE]) + a2 * (g[c - _TWO] + g[c + _TWO]))) + d * f
+def _across(c1, c2, g, c):
+    """sum_dx (a_|dx| / a0) g(c + dx) at the index c of ``g`` (``_rank_one_columns``): L f
+    is a0^2 times it, plus the centre's share of f."""
+    return g[c] + (c1 * (g[c - _ONE] + g[c + _ONE]) + c2 * (g[c - _TWO] + g[c + _TWO]))
 
 
 @nb.njit(inline="always")
@@ -460,10 +463,10 @@ def _row_fast(op, r, field, out, g, tile):
         _by_offset(op, r, field, out, lo, hi)
     elif lo < hi and op[SUM] == BY_RANK_ONE:
         _rank_one_columns(op, r, field, g, _ZERO, lo - RANK_ONE_REACH, hi + RANK_ONE_REACH)
-        a = op[FACTORS]
+        c1, c2, square, d = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2], op[FACTORS][3]
         start = op[ROW_START][r]
         for t in range(np.uint64(lo), np.uint64(hi)):  # g holds column lo at _REACH
-            out[start + t] = _across(a[0], a[1], a[2], a[3], g, t - np.uint64(lo) + _REACH, field[start + t])
+            out[start + t] = square * _across(c1, c2, g, t - np.uint64(lo) + _REACH) + d * field[start + t]
     elif lo < hi:
         kind = op[ROW_KIND][r]
         classes, pairs = op[CLASS_WEIGHT].shape[1], op[CLASS_WEIGHT].shape[2]
@@ -559,39 +562,44 @@ def _update(op, r, first, end, lam, d_w, d_t, source, dt, theta, w, out_theta, o
 def _rank_one_update(op, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out_theta, out_w):
     """One explicit Euler step of lattice row r alone, for a rank-one table, the whole row
     in one pass: both fields' passes down the columns land in the scratch
-    (``_rank_one_columns``), and each particle's L is used as it is formed (the same
-    values as applying L, then updating).  A row with no source (``sourced`` false) does
-    not read the source array."""
-    a0, a1, a2, d = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2], op[FACTORS][3]
+    (``_rank_one_columns``), and each particle's sums along the row go straight into its
+    update, whose coefficients absorb dt, the diffusivities and L's a0^2 and centre: 34
+    operations a particle-step without a source, against 40 for L then the update (the
+    values differ at round-off; docs/measurements.md).  A row with no source (``sourced``
+    false) does not read the source array."""
+    c1, c2, square, d = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2], op[FACTORS][3]
     start, n = op[ROW_START][r], op[ROW_LENGTH][r]
     other = np.uint64(g.size // 2)  # w's columns (the scratch's second half: ``op[SCRATCH]``)
     end = np.int64(n) + RANK_ONE_REACH
+    # theta + dt (lam L theta + s) = own theta + by_sum S(theta) + dt s, with L f = a0^2 S(f) + d f.
+    own, by_sum = 1.0 + dt * lam * d, dt * lam * square
     _rank_one_columns(op, r, theta, g, _ZERO, -RANK_ONE_REACH, end)
     if w.size == 0 and sourced:
         for t in range(n):
             i = start + t
-            out_theta[i] = theta[i] + dt * (lam * _across(a0, a1, a2, d, g, t + _REACH, theta[i]) + source[i])
+            out_theta[i] = (own * theta[i] + by_sum * _across(c1, c2, g, t + _REACH)) + dt * source[i]
         return
     if w.size == 0:
         for t in range(n):
             i = start + t
-            out_theta[i] = theta[i] + dt * (lam * _across(a0, a1, a2, d, g, t + _REACH, theta[i]))
+            out_theta[i] = own * theta[i] + by_sum * _across(c1, c2, g, t + _REACH)
         return
     _rank_one_columns(op, r, w, g, other, -RANK_ONE_REACH, end)
+    # w + dt (d_t L theta + d_w L w), the same way.
+    own_w, w_by_sum, w_by_theta, w_by_theta_sum = (1.0 + dt * d_w * d, dt * d_w * square, dt * d_t * d,
+                                                   dt * d_t * square)
     if sourced:
         for t in range(n):
             i = start + t
-            lt = _across(a0, a1, a2, d, g, t + _REACH, theta[i])
-            lw = _across(a0, a1, a2, d, g, other + t + _REACH, w[i])
-            out_theta[i] = theta[i] + dt * (lam * lt + source[i])
-            out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
+            st, sw = _across(c1, c2, g, t + _REACH), _across(c1, c2, g, other + t + _REACH)
+            out_theta[i] = (own * theta[i] + by_sum * st) + dt * source[i]
+            out_w[i] = ((own_w * w[i] + w_by_sum * sw) + w_by_theta_sum * st) + w_by_theta * theta[i]
         return
     for t in range(n):
         i = start + t
-        lt = _across(a0, a1, a2, d, g, t + _REACH, theta[i])
-        lw = _across(a0, a1, a2, d, g, other + t + _REACH, w[i])
-        out_theta[i] = theta[i] + dt * (lam * lt)
-        out_w[i] = w[i] + dt * (d_t * lt + d_w * lw)
+        st, sw = _across(c1, c2, g, t + _REACH), _across(c1, c2, g, other + t + _REACH)
+        out_theta[i] = own * theta[i] + by_sum * st
+        out_w[i] = ((own_w * w[i] + w_by_sum * sw) + w_by_theta_sum * st) + w_by_theta * theta[i]
 
 
 @nb.njit(inline="always")

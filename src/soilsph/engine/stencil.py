@@ -255,11 +255,11 @@ RANK_ONE_TOLERANCE = 1e-13
 
 
 def _rank_one(tab: Table) -> np.ndarray | None:
-    """(a0, a1, a2, d - a0^2) where the table is the full five-by-five square of rank one,
-    w(dx, dy) = a_|dx| a_|dy| with the centre left out, as the Gaussian's at h = spacing,
-    whose weight is a product of one factor per axis.  Then L f = sum_dx a_|dx| V(x + dx)
-    + (d - a0^2) f, V = sum_dy a_|dy| f(row + dy): two passes of five taps.  None for every
-    other table."""
+    """(a1 / a0, a2 / a0, a0^2, d - a0^2) where the table is the full five-by-five square
+    of rank one, w(dx, dy) = a_|dx| a_|dy| with the centre left out, as the Gaussian's at
+    h = spacing, whose weight is a product of one factor per axis.  Then L f = a0^2 sum_dx
+    (a_|dx| / a0) V(x + dx) + (d - a0^2) f, V = sum_dy (a_|dy| / a0) f(row + dy): two
+    passes of five taps, whose centres need no product.  None for every other table."""
     reach = loops.RANK_ONE_REACH
     side = 2 * reach + 1
     if (tab.dx.shape[0] != 1 or tab.dx.shape[1] != side**2 - 1 or np.abs(tab.dx).max() != reach
@@ -275,7 +275,7 @@ def _rank_one(tab: Table) -> np.ndarray | None:
     product[reach, reach] = 0.0
     if not np.max(np.abs(product - square)) <= RANK_ONE_TOLERANCE * np.max(square):  # a NaN is not a product
         return None
-    return np.append(a, tab.diagonal[0] - a0**2)
+    return np.array([a[1] / a0, a[2] / a0, a0**2, tab.diagonal[0] - a0**2])
 
 
 def _fast_rows(lat: Lattice, start: np.ndarray, source_row: np.ndarray, source_sign: np.ndarray,
