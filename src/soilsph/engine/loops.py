@@ -463,10 +463,10 @@ def _row_fast(op, r, field, out, g, tile):
         _by_offset(op, r, field, out, lo, hi)
     elif lo < hi and op[SUM] == BY_RANK_ONE:
         _rank_one_columns(op, r, field, g, _ZERO, lo - RANK_ONE_REACH, hi + RANK_ONE_REACH)
-        c1, c2, square, d = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2], op[FACTORS][3]
+        c1, c2, square, centre = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2], op[FACTORS][3]
         start = op[ROW_START][r]
         for t in range(np.uint64(lo), np.uint64(hi)):  # g holds column lo at _REACH
-            out[start + t] = square * _across(c1, c2, g, t - np.uint64(lo) + _REACH) + d * field[start + t]
+            out[start + t] = square * _across(c1, c2, g, t - np.uint64(lo) + _REACH) + centre * field[start + t]
     elif lo < hi:
         kind = op[ROW_KIND][r]
         classes, pairs = op[CLASS_WEIGHT].shape[1], op[CLASS_WEIGHT].shape[2]
@@ -567,12 +567,13 @@ def _rank_one_update(op, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out
     operations a particle-step without a source, against 40 for L then the update (the
     values differ at round-off; docs/measurements.md).  A row with no source (``sourced``
     false) does not read the source array."""
-    c1, c2, square, d = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2], op[FACTORS][3]
+    c1, c2, square, centre = op[FACTORS][0], op[FACTORS][1], op[FACTORS][2], op[FACTORS][3]
     start, n = op[ROW_START][r], op[ROW_LENGTH][r]
     other = np.uint64(g.size // 2)  # w's columns (the scratch's second half: ``op[SCRATCH]``)
     end = np.int64(n) + RANK_ONE_REACH
-    # theta + dt (lam L theta + s) = own theta + by_sum S(theta) + dt s, with L f = a0^2 S(f) + d f.
-    own, by_sum = 1.0 + dt * lam * d, dt * lam * square
+    # theta + dt (lam L theta + s) = own theta + by_sum S(theta) + dt s, where L f is
+    # a0^2 S(f) + the centre's share of f, S the sums along the row (``_across``).
+    own, by_sum = 1.0 + dt * lam * centre, dt * lam * square
     _rank_one_columns(op, r, theta, g, _ZERO, -RANK_ONE_REACH, end)
     if w.size == 0 and sourced:
         for t in range(n):
@@ -586,7 +587,7 @@ def _rank_one_update(op, r, g, lam, d_w, d_t, source, sourced, dt, theta, w, out
         return
     _rank_one_columns(op, r, w, g, other, -RANK_ONE_REACH, end)
     # w + dt (d_t L theta + d_w L w), the same way.
-    own_w, w_by_sum, w_by_theta, w_by_theta_sum = (1.0 + dt * d_w * d, dt * d_w * square, dt * d_t * d,
+    own_w, w_by_sum, w_by_theta, w_by_theta_sum = (1.0 + dt * d_w * centre, dt * d_w * square, dt * d_t * centre,
                                                    dt * d_t * square)
     if sourced:
         for t in range(n):
