@@ -444,7 +444,7 @@ def table(rows, bandwidths, refused=()) -> str:
          "the bytes it must move; on the stencil, per pass over the rows, both fields and their "
          "work copies in and out once and the source on the rows that have one, over the steps "
          "of the pass (up to "
-         + ", ".join(sorted({str(r["stencil_steps_per_pass"]) for r in rows})) +
+         + ", ".join(str(k) for k in sorted({r["stencil_steps_per_pass"] for r in rows})) +
          " here).  A step that "
          f"draws {MEMORY_BOUND_SHARE:.0%} of the triad or more is limited by memory; one that "
          "reads far less than one thread of the triad is limited by that core's work per "
