@@ -16,8 +16,9 @@ from typing import Annotated, ClassVar
 import numpy as np
 from pydantic import AfterValidator, Field, model_validator
 
+from . import laws
 from .labels import shown
-from .parameters import Diffusivity, FieldProblem, Fraction, Length, Model, Position, ThermalInitial, \
+from .parameters import Conductivity, Diffusivity, FieldProblem, HeatCapacity, Fraction, Length, Model, Position, ThermalInitial, \
     ThermalMaterial, ThermalMoistureDiffusivity
 
 def _a_name(name: str) -> str:
@@ -35,14 +36,35 @@ MOISTURE_KEYS = ("moisture_diffusivity", "thermal_moisture_diffusivity")
 
 
 class Material(ThermalMaterial):
-    """A soil (or a cable's material): its heat, and its moisture where it has any."""
+    """A soil (or a cable's material): its heat, and its moisture where it has any.  Each
+    property is a number or a law (``soilsph.laws``): a table over water content, or a named
+    law; a material with a law is nonlinear, and gives conductivity and heat_capacity."""
 
-    moisture_diffusivity: Diffusivity | None = Field(None, description="D_w, m^2/s; with "
-                                                     "thermal_moisture_diffusivity, or neither for heat alone")
-    thermal_moisture_diffusivity: ThermalMoistureDiffusivity | None = Field(
-        None, description="D_T, m^2/(s K); 0 is allowed; with moisture_diffusivity, or neither for heat alone")
+    thermal_diffusivity: Diffusivity | None = Field(
+        None, description="lambda, m^2/s; or give conductivity and heat_capacity, and lambda is their ratio")
+    conductivity: laws.number_or(Conductivity, laws.ConductivityLaw) | None = Field(
+        None, description="k, W/(m K), or a law (a table over water content, johansen, cote_konrad, two_zone): "
+                          "with heat_capacity, instead of thermal_diffusivity")
+    heat_capacity: laws.number_or(HeatCapacity, laws.CapacityForm) | None = Field(
+        None, description="C, volumetric, J/(m^3 K), or a law ({dry, water}: C = dry + water w, or a table): with "
+                          "conductivity; it also turns a source's power into its strength")
+    moisture_diffusivity: laws.number_or(Diffusivity, laws.MoistureLaw) | None = Field(
+        None, description="D_w, m^2/s, or a law (a table over water content, van_genuchten); with "
+                          "thermal_moisture_diffusivity, or neither for heat alone")
+    thermal_moisture_diffusivity: laws.number_or(ThermalMoistureDiffusivity, laws.ThermalMoistureLaw) | None = Field(
+        None, description="D_T, m^2/(s K), or a table over water content; 0 is allowed; with moisture_diffusivity, "
+                          "or neither for heat alone")
 
-    omitted = ThermalMaterial.omitted | frozenset(MOISTURE_KEYS)
+    omitted = ThermalMaterial.omitted | frozenset(MOISTURE_KEYS) | {"thermal_diffusivity"}
+
+    @model_validator(mode="before")
+    @classmethod
+    def _a_form(cls, data):
+        if isinstance(data, dict) and all(data.get(k) is None for k in ("thermal_diffusivity", "conductivity",
+                                                                          "heat_capacity")):
+            raise FieldProblem("thermal_diffusivity", "Field required: give thermal_diffusivity, or conductivity and "
+                                                      "heat_capacity")
+        return data
 
     @model_validator(mode="after")
     def _both_or_neither(self):
@@ -50,11 +72,40 @@ class Material(ThermalMaterial):
             missing = MOISTURE_KEYS[self.moisture_diffusivity is not None]
             raise FieldProblem(missing, "moisture_diffusivity and thermal_moisture_diffusivity come together: give "
                                         "both for heat and moisture, or neither for heat alone")
+        if not self.is_linear:
+            if self.thermal_diffusivity is not None:
+                raise FieldProblem("thermal_diffusivity", "a material with a law gives conductivity and heat_capacity "
+                                                          "alone: its thermal diffusivity follows from its state")
+            for key, curve in self.curves().items():
+                if curve.variable == "water_content" and not curve.constant and not self.has_moisture:
+                    raise FieldProblem(key, "a law over water content needs the moisture keys (moisture_diffusivity "
+                                            "and thermal_moisture_diffusivity); heat alone has no water content")
         return self
 
     @property
     def has_moisture(self) -> bool:
         return self.moisture_diffusivity is not None
+
+    def _given(self) -> dict:
+        keys = ("conductivity", "heat_capacity") + (MOISTURE_KEYS if self.has_moisture else ())
+        return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+
+    @property
+    def is_linear(self) -> bool:
+        """Whether every property is a number (or a law that is one: a constant table)."""
+        return all(isinstance(v, (int, float)) or laws.curve_of(v, k).constant for k, v in self._given().items())
+
+    def curves(self) -> dict:
+        """Each property's ``laws.Curve`` by key (a number is a constant one)."""
+        return {k: laws.curve_of(v, k) for k, v in self._given().items()}
+
+    def value_at(self, key: str, water_content: float | None, rise: float = 0.0) -> float:
+        """The property ``key`` at a state (a number as it is, a law evaluated)."""
+        v = getattr(self, key)
+        if isinstance(v, (int, float)):
+            return float(v)
+        curve = laws.curve_of(v, key)
+        return float(curve(rise if curve.variable == "temperature_rise" else (water_content or 0.0)))
 
 
 class Initial(ThermalInitial):

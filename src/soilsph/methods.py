@@ -31,6 +31,9 @@ class IntegratorSpec:
     #: Whether it needs ``time.end`` and ``time.outputs`` (the steady state has neither).
     has_outputs: bool = True
     lattice_rate: float | None = None
+    #: Whether it integrates ground whose properties depend on its state (Newton or a
+    #: bound re-checked per state); Krylov's basis is of one linear operator.
+    nonlinear: bool = True
 
 
 #: RKL2's settings: the share of its stage polynomial's stability interval it uses, and,
@@ -54,7 +57,7 @@ INTEGRATORS: dict[str, IntegratorSpec] = {spec.name: spec for spec in (
     IntegratorSpec("trbdf2", "TR-BDF2: implicit, second order, L-stable", True, 50.0, 5e5),
     IntegratorSpec("rkl2", "Runge-Kutta-Legendre super-time-stepping, second order", True, 100.0, 3e7),
     IntegratorSpec("krylov", "exact in time from one Lanczos (or Arnoldi) basis per load", False, None, 2e7,
-                   advances_in_time=False, lattice_rate=1.5e8),
+                   advances_in_time=False, lattice_rate=1.5e8, nonlinear=False),
     # Its rate is in particles solved per second (docs/estimates.md).
     IntegratorSpec("steady", "the steady state, t -> infinity: one sparse solve per field", False, None, 5e4,
                    advances_in_time=False, has_outputs=False),

@@ -14,7 +14,7 @@ import xarray as xr
 from . import results, threads
 from .engine.geometry import Particles
 from .engine.integrators import Integrator, State
-from .engine.schemes import INTEGRATORS
+from .engine import schemes
 from .engine.operator import LinearOperator, build
 from .engine.physics import Forcing, Physics, spread
 from .errors import StabilityError, StepRefused
@@ -33,6 +33,13 @@ def build_physics(scenario: Scene, particles: Particles, op: LinearOperator) -> 
         else:
             forcing = Forcing(np.array([spread(op, p, coefficient) for p in forcing.patterns]), forcing.schedules)
             source = forcing.rate(0.0, np.zeros(particles.n_inner))
+    if not scenario.is_linear:
+        from .engine.nonlinear import KEYS, Curves, NonlinearPhysics
+
+        table = [m.curves() for m in scenario.material_list()]
+        curves = {key: Curves.of([c[key] for c in table]) for key in KEYS if key in table[0]}
+        return NonlinearPhysics(op, particles, curves, scenario.particle_materials(particles),
+                                float(scenario.initial.moisture or 0.0), source, forcing)
     return Physics.of(op, particles, scenario.properties(particles), source, forcing)
 
 
@@ -68,7 +75,7 @@ class Engine:
         """The scenario's integrator on this physics; a step it refuses is named by its key."""
         t = self.scenario.time
         try:
-            return INTEGRATORS[t.integrator](self.physics, t.step)
+            return schemes.integrator(t.integrator, self.physics, t.step)
         except StepRefused as err:
             err.field = "time.step"
             raise
@@ -81,6 +88,9 @@ def _warm_up(engine: Engine) -> None:
     op.apply(one, one.copy())
     op.lanczos_step(one, one.copy(), 0.0, one.copy())
     w = one.copy() if physics.has_moisture else None
+    if not physics.is_linear:
+        physics.rate(one.copy(), w, one.copy(), None if w is None else one.copy())
+        return
     physics.euler_steps(0.0, 0, one.copy(), w, one.copy(), None if w is None else one.copy())
 
 

@@ -162,6 +162,13 @@ ATTRIBUTES: dict[str, Attribute] = {
     "linear_solver": Attribute(None, "how the steady state was solved: direct (a sparse factorisation) or multigrid "
                                      "conjugate gradients"),
     "solver_iterations": Attribute("1", "conjugate-gradient iterations of the steady solve, every field (0: direct)"),
+    "newton_iterations": Attribute("1", "Newton iterations of ground whose properties depend on its state, every "
+                                        "stage or load step"),
+    "load_steps": Attribute("1", "load fractions the nonlinear steady state's continuation solved for, the full "
+                                 "load last (1: Newton from the linear solution reached it at once)"),
+    "step_halvings": Attribute("1", "TR-BDF2 steps retaken at half the step because Newton did not converge"),
+    "steps_shortened": Attribute("1", "explicit steps shortened to the stability bound of the state they started "
+                                      "from"),
     "threads": Attribute("1", "threads the engine's loops ran on"),
     "setup_wall_time": Attribute("s", "wall time of arrangement, neighbour search, operator and spectral bound"),
     "solve_wall_time": Attribute("s", "wall time of the time stepping, numba compilation excluded"),

@@ -234,6 +234,14 @@ class RKL2(Integrator):
         step = self.step if self.step_given else min(self.step, (t1 - t0) / self.steps_per_output)
         n, dt = _segments(t0, t1, step)
         s = self.stages(dt)
+        for k in range(n):
+            self._one(state, dt, s)
+            self.steps += 1
+            if chunk_done is not None and (k % 20 == 19 or k == n - 1):
+                chunk_done(t0 + (k + 1) * dt, dt, state)
+
+    def _one(self, state, dt, s):
+        """One step of s stages, in place."""
         fields = [state.theta] + ([state.w] if state.w is not None else [])
         nf = len(fields)
         b = np.empty(s + 1)
@@ -247,28 +255,22 @@ class RKL2(Integrator):
         ym1 = [np.empty_like(f) for f in fields]
         ym2 = [np.empty_like(f) for f in fields]
         fy = [np.empty_like(f) for f in fields]
-        for k in range(n):
+        self._rhs(y0[0], y0[1] if nf > 1 else None, f0[0], f0[1] if nf > 1 else None)
+        for q in range(nf):
+            ym2[q][:] = y0[q]
+            ym1[q][:] = y0[q] + (b[1] * w1) * dt * f0[q]
+        for jj in range(2, s + 1):
+            mu = (2.0 * jj - 1.0) / jj * b[jj] / b[jj - 1]
+            nu = -(jj - 1.0) / jj * b[jj] / b[jj - 2]
+            mut = mu * w1
+            gat = -a[jj - 1] * mut
+            self._rhs(ym1[0], ym1[1] if nf > 1 else None, fy[0], fy[1] if nf > 1 else None)
             for q in range(nf):
-                y0[q][:] = fields[q]
-            self._rhs(y0[0], y0[1] if nf > 1 else None, f0[0], f0[1] if nf > 1 else None)
-            for q in range(nf):
-                ym2[q][:] = y0[q]
-                ym1[q][:] = y0[q] + (b[1] * w1) * dt * f0[q]
-            for jj in range(2, s + 1):
-                mu = (2.0 * jj - 1.0) / jj * b[jj] / b[jj - 1]
-                nu = -(jj - 1.0) / jj * b[jj] / b[jj - 2]
-                mut = mu * w1
-                gat = -a[jj - 1] * mut
-                self._rhs(ym1[0], ym1[1] if nf > 1 else None, fy[0], fy[1] if nf > 1 else None)
-                for q in range(nf):
-                    new = (mu * ym1[q] + nu * ym2[q] + (1.0 - mu - nu) * y0[q]
-                           + mut * dt * fy[q] + gat * dt * f0[q])
-                    ym2[q], ym1[q] = ym1[q], new
-            for q in range(nf):
-                fields[q][:] = ym1[q]
-            self.steps += 1
-            if chunk_done is not None and (k % 20 == 19 or k == n - 1):
-                chunk_done(t0 + (k + 1) * dt, dt, state)
+                new = (mu * ym1[q] + nu * ym2[q] + (1.0 - mu - nu) * y0[q]
+                       + mut * dt * fy[q] + gat * dt * f0[q])
+                ym2[q], ym1[q] = ym1[q], new
+        for q in range(nf):
+            fields[q][:] = ym1[q]
 
 
 class Krylov(Integrator):

@@ -153,6 +153,8 @@ class Physics:
     corrections: list | None = None  # [E_heat / C, E_moisture, E_coupling] (scipy), None in uniform ground
     _radius: float | None = field(default=None, repr=False)
 
+    is_linear = True
+
     @classmethod
     def uniform(cls, operator: LinearOperator, thermal_diffusivity: float, source: np.ndarray,
                 moisture_diffusivity: float | None = None, thermal_moisture_diffusivity: float | None = None,

@@ -16,6 +16,7 @@ from pydantic import model_validator
 from ..engine import geometry
 from ..engine.kernels import reach
 from ..materials import Ground
+from ..methods import INTEGRATORS
 from ..parameters import MAX_PARTICLES, MIN_SPACINGS_PER_SOURCE, FieldProblem, Model, Time, power_and_strength, \
     shown
 
@@ -39,7 +40,7 @@ def powers_as_strengths(data: object, key: str, area_of, region, centre_of) -> o
     for k, block in enumerate(data[key] if many else [data[key]]):
         given = isinstance(block, dict)
         try:
-            material = _material_at(data, region, centre_of(block) if given else None)
+            material = _at_start(_material_at(data, region, centre_of(block) if given else None), data)
             blocks.append(power_and_strength(block, material, area_of(block) if given else None))
         except FieldProblem as problem:
             raise FieldProblem(f"{key}.{k}.{problem.field}" if many else f"{key}.{problem.field}", str(problem)) from None
@@ -66,6 +67,21 @@ def _material_at(data: dict, region, centre) -> object:
     return chosen
 
 
+def _at_start(material: object, data: dict) -> object:
+    """A material block (as given) whose heat capacity is a law, with the law's value at the
+    initial water content in its place: a source's power and strength convert at the start."""
+    if not isinstance(material, dict) or not isinstance(material.get("heat_capacity"), dict):
+        return material
+    from ..materials import Material
+
+    try:
+        parsed = Material.model_validate(material)
+        w0 = (data.get("initial") or {}).get("moisture")
+        return {**material, "heat_capacity": parsed.value_at("heat_capacity", w0 if isinstance(w0, float) else None)}
+    except (ValueError, TypeError):
+        return material  # its own fields say what is wrong
+
+
 @dataclass(frozen=True)
 class ExactWork:
     """What a scene's exact solution costs at every output: its operations counted by kind
@@ -89,6 +105,11 @@ class Scene(Ground, Model):
     @model_validator(mode="after")
     def _ground(self):
         self.ground_problems()
+        if not self.is_linear and not INTEGRATORS[self.time.integrator].nonlinear:
+            able = ", ".join(name for name, spec in INTEGRATORS.items() if spec.nonlinear)
+            raise FieldProblem("time.integrator", (
+                f"{self.time.integrator} integrates linear ground only, and this ground's properties depend on its "
+                f"state: use one of {able}"))
         return self
 
     @property
@@ -124,16 +145,30 @@ class Scene(Ground, Model):
 
         index = self.particle_materials(particles)
         table = self.material_list()
+        w0 = getattr(self.initial, "moisture", None)
 
         def each(value_of):
             return np.array([float(value_of(m)) for m in table])[index]
 
+        def at_start(key):  # a law at the initial state (rise 0, water content w0), a number as it is
+            return lambda m: m.value_at(key, w0) if hasattr(m, "value_at") else getattr(m, key)
+
+        def diffusivity(m):
+            if m.thermal_diffusivity is not None:
+                return m.thermal_diffusivity
+            return at_start("conductivity")(m) / at_start("heat_capacity")(m)
+
         return Properties(
-            conductivity=each(lambda m: m.conductivity if m.has_capacity else m.thermal_diffusivity),
-            heat_capacity=each(lambda m: m.heat_capacity if m.has_capacity else 1.0),
-            thermal_diffusivity=each(lambda m: m.thermal_diffusivity),
-            moisture_diffusivity=each(lambda m: m.moisture_diffusivity) if self.has_moisture else None,
-            thermal_moisture_diffusivity=each(lambda m: m.thermal_moisture_diffusivity) if self.has_moisture else None)
+            conductivity=each(lambda m: at_start("conductivity")(m) if m.has_capacity else m.thermal_diffusivity),
+            heat_capacity=each(lambda m: at_start("heat_capacity")(m) if m.has_capacity else 1.0),
+            thermal_diffusivity=each(diffusivity),
+            moisture_diffusivity=each(at_start("moisture_diffusivity")) if self.has_moisture else None,
+            thermal_moisture_diffusivity=each(at_start("thermal_moisture_diffusivity")) if self.has_moisture else None)
+
+    @property
+    def is_linear(self) -> bool:
+        """Whether every material's properties are numbers (no law that moves with the state)."""
+        return all(getattr(m, "is_linear", True) for m in self.material_list())
 
     def capacity_ratio(self, particles: geometry.Particles, x: float, y: float) -> np.ndarray:
         """C at (x, y) over each domain particle's C: a source heats its region at power /
@@ -143,7 +178,7 @@ class Scene(Ground, Model):
             return np.ones(particles.n_inner)
         capacity = self.properties(particles).heat_capacity[: particles.n_inner]
         at = self.material_list()[int(self.material_index(np.float64(x), np.float64(y)))]
-        return at.heat_capacity / capacity
+        return at.value_at("heat_capacity", getattr(self.initial, "moisture", None)) / capacity
 
     def source_term(self, particles: geometry.Particles) -> np.ndarray:
         """The source term at each domain particle, K/s (with a forcing: at t = 0)."""
@@ -163,8 +198,9 @@ class Scene(Ground, Model):
 
     def has_exact(self) -> bool:
         """Whether ``exact_fields`` knows this scenario's solution: in uniform ground, always;
-        a scene that knows some ground of several materials says so."""
-        return not self.regions
+        a scene that knows some ground of several materials, or whose properties depend on
+        its state, says so."""
+        return not self.regions and self.is_linear
 
     def exact_fields(self, particles: geometry.Particles, times, progress=None) -> tuple[np.ndarray, np.ndarray | None]:
         """Exact theta (K) and w (None without moisture) at the domain particles at each of

@@ -14,7 +14,7 @@ from fractions import Fraction
 from typing import Annotated, ClassVar, Literal
 
 import numpy as np
-from pydantic import BeforeValidator, Field, model_validator
+from pydantic import BeforeValidator, Field, PrivateAttr, model_validator
 
 from ..engine import geometry
 from ..parameters import EDGE_DOC, POWER_DOC, EdgeKind, FieldProblem, \
@@ -104,6 +104,7 @@ class Buried(Scene):
     """Several disk sources below a ground surface, with loads that change in time."""
 
     scene: Literal["buried"]
+    _transform: object = PrivateAttr(default=None)  # kirchhoff.Transform, once asked for
     material: Material
     materials: dict[MaterialName, Material] = Field(default_factory=dict, description=MATERIALS_DOC)
     regions: list[BuriedRegion] = Field(default_factory=list, description=REGIONS_DOC)
@@ -293,6 +294,9 @@ class Buried(Scene):
         (time, *shape) each: the image sums of every source, one pass over each source's
         images for them all; at t = infinity the steady state (``steady_images``), where
         w = -(D_T / D_w) theta."""
+        if not self.is_linear:
+            theta, w = self._nonlinear_steady(x, y)
+            return theta[None], None if w is None else w[None]
         images, rectangle, sources = self._exact()
         m = self.material
         times = np.asarray(times, dtype=float)
@@ -320,6 +324,33 @@ class Buried(Scene):
             if w is not None:
                 w[~finite] = -m.thermal_moisture_diffusivity / m.moisture_diffusivity * theta[~finite]
         return theta, w
+
+    def has_exact(self) -> bool:
+        """Uniform linear ground at any time; one material whose properties depend on its
+        state at steady state (the Kirchhoff transform, ``kirchhoff``)."""
+        if self.is_linear or self.regions:
+            return super().has_exact()
+        return bool(np.isinf(self.time.span))
+
+    def _nonlinear_steady(self, x, y):
+        """The exact steady theta and w (None for heat alone) of nonlinear ground at (x, y):
+        Phi, the linear steady state of conductivity 1, through the Kirchhoff transform."""
+        from .. import kirchhoff, steady_images
+
+        _, rectangle, sources = self._exact()
+        m, w0 = self.material, getattr(self.initial, "moisture", None)
+        capacity = m.value_at("heat_capacity", w0)
+        steady = [steady_images.SteadySource(s.x, s.y, s.radius, s.schedule.strengths[0] * capacity * math.pi *
+                                             s.radius**2) for s in sources]
+        phi = steady_images.steady_temperature_rise(x, y, sources=steady, rectangle=rectangle, conductivity=1.0)
+        if self._transform is None or self._transform.phi[-1] < np.max(phi, initial=0.0):
+            largest = float(steady_images.steady_temperature_rise(
+                np.array([s.x for s in sources]), np.array([s.y for s in sources]), sources=steady,
+                rectangle=rectangle, conductivity=1.0).max())
+            self._transform = kirchhoff.transform(m, w0, 1.5 * max(largest, float(np.max(phi, initial=0.0))))
+        theta = self._transform.rise(phi)
+        water = self._transform.water_content(theta)
+        return theta, None if water is None else water - w0
 
     def exact_fields(self, particles, times, progress=None):
         pos = particles.position[: particles.n_inner]

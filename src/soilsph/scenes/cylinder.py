@@ -98,7 +98,9 @@ class Cylinder(OneSource, Scene):
 
     def has_exact(self) -> bool:
         """Uniform ground at any time; concentric rings of materials at steady state, where
-        no ring's edge cuts the source."""
+        no ring's edge cuts the source; none where the properties depend on the state."""
+        if not self.is_linear:
+            return False
         if not self.regions:
             return True
         steady = np.isinf(self.time.span)
