@@ -98,6 +98,9 @@ def _with(name, section, key, value):
     return d
 
 
+LAW_KEYS = ("conductivity", "heat_capacity", "moisture_diffusivity", "thermal_moisture_diffusivity")
+
+
 @pytest.mark.parametrize("name, section, key, tiny_ok", NUMERIC_FIELDS)
 @pytest.mark.parametrize("value", [True, False, "1e-6", "2.592e7", "1_000", "1,5", "0x10", None, [1.0], {"a": 1}])
 def test_numeric_fields_take_numbers_only(name, section, key, tiny_ok, value):
@@ -107,6 +110,11 @@ def test_numeric_fields_take_numbers_only(name, section, key, tiny_ok, value):
     if value is None and key in ("moisture_diffusivity", "thermal_moisture_diffusivity", "moisture"):
         # Absent, as a heat-only material's: refused here only because the rest has moisture.
         with pytest.raises(ScenarioError, match=r"come together|initial water content is needed"):
+            parse_scenario(_with(name, section, key, value))
+        return
+    if isinstance(value, dict) and section == "material" and name != "rod" and key in LAW_KEYS:
+        # A mapping is a law (soilsph.laws), and the law names what it does not know.
+        with pytest.raises(ScenarioError, match=rf"^{section}\.{key}\.a: unknown key"):
             parse_scenario(_with(name, section, key, value))
         return
     with pytest.raises(ScenarioError, match=rf"^{section}\.{key}: .*(valid number|got)"):

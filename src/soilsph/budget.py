@@ -227,7 +227,7 @@ def estimate(scenario, exact: bool = True) -> Estimate:
     rho_l = rho_unit / spacing / spacing  # not / spacing**2, which can round to 0
     m = scenario.material
     # The largest of every material's: the stiffest region sets the explicit limit.
-    diffusivity = max(max(g.thermal_diffusivity, getattr(g, "moisture_diffusivity", None) or 0.0)
+    diffusivity = max(max(g.largest_diffusivities()) if hasattr(g, "largest_diffusivities") else g.thermal_diffusivity
                       for g in scenario.material_list())
     limit = 2.0 / (diffusivity * rho_l)
     fields = 2 if has_moisture else 1

@@ -99,6 +99,16 @@ class Material(ThermalMaterial):
         """Each property's ``laws.Curve`` by key (a number is a constant one)."""
         return {k: laws.curve_of(v, k) for k, v in self._given().items()}
 
+    def largest_diffusivities(self) -> tuple[float, float]:
+        """The largest thermal (k / C) and moisture diffusivity any state reaches, m^2/s (0 for
+        heat alone): what sets the explicit limit before a run."""
+        if self.is_linear:
+            return self.thermal_diffusivity or self.value_at("conductivity", 0.0) / self.value_at(
+                "heat_capacity", 0.0), float(self.value_at("moisture_diffusivity", 0.0)) if self.has_moisture else 0.0
+        c = self.curves()
+        moisture = float(np.max(c["moisture_diffusivity"].values)) if self.has_moisture else 0.0
+        return float(np.max(c["conductivity"].values) / np.min(c["heat_capacity"].values)), moisture
+
     def value_at(self, key: str, water_content: float | None, rise: float = 0.0) -> float:
         """The property ``key`` at a state (a number as it is, a law evaluated)."""
         v = getattr(self, key)
