@@ -20,7 +20,7 @@ import numpy as np
 POINTS = 200_001
 
 
-def _law(value, variable_of):
+def _law(value):
     """A property as a function of (w, theta): a number, or its law as written."""
     if isinstance(value, (int, float)):
         return lambda w, theta: float(value)
@@ -50,11 +50,11 @@ def transform(material, initial_water: float | None, largest_phi: float) -> Tran
     state (rise 0, water content ``initial_water``) up to Phi = ``largest_phi`` (K W/(m K))."""
     from scipy.integrate import solve_ivp
 
-    k = _law(material.conductivity, None)
+    k = _law(material.conductivity)
     moist = material.has_moisture
     if moist:
-        dw = _law(material.moisture_diffusivity, None)
-        dt = _law(material.thermal_moisture_diffusivity, None)
+        dw = _law(material.moisture_diffusivity)
+        dt = _law(material.thermal_moisture_diffusivity)
 
     def rhs(theta, y):
         w = y[1] if moist else 0.0

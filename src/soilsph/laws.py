@@ -16,6 +16,7 @@ Numba-free and scipy-free: validation reads it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Annotated, ClassVar, Literal, Union
 
 import numpy as np
@@ -366,11 +367,20 @@ def curve_of(value, key: str) -> Curve:
     whose values leave the property's range."""
     if isinstance(value, (int, float)):
         return number_curve(value)
-    curve = value.curve()
+    return _sampled_law(type(value), value.model_dump_json(), key)
+
+
+@lru_cache(maxsize=256)
+def _sampled_law(kind, given: str, key: str) -> Curve:
+    """A law's curve, sampled once per law and property: validation, the cost estimate and
+    the engine each ask for it (a law, being a frozen model, is its JSON)."""
+    curve = kind.model_validate_json(given).curve()
     low, high = RANGES[key]
-    bad = (curve.values > high) | ((curve.values < low) & ~((curve.values == 0) & (key == "thermal_moisture_diffusivity")))
+    zero_allowed = key == "thermal_moisture_diffusivity"
+    bad = (curve.values > high) | ((curve.values < low) & ~((curve.values == 0) & zero_allowed))
     if np.any(bad):
         at = float(curve.values[np.argmax(bad)])
-        raise FieldProblem(key, f"the law gives {shown(at)}, outside {low:g} to {high:g} ({'0 or ' if key.startswith('thermal_m') else ''}positive, in "
-                                f"the property's units)")
+        raise FieldProblem(key, f"the law gives {shown(at)}, outside {low:g} to {high:g} "
+                                f"({'0 or ' if zero_allowed else ''}positive, in the property's units)")
+    curve.nodes.flags.writeable = curve.values.flags.writeable = False  # shared by every caller
     return curve

@@ -93,7 +93,7 @@ class Material(ThermalMaterial):
     @property
     def is_linear(self) -> bool:
         """Whether every property is a number (or a law that is one: a constant table)."""
-        return all(isinstance(v, (int, float)) or laws.curve_of(v, k).constant for k, v in self._given().items())
+        return all(c.constant for c in self.curves().values())
 
     def curves(self) -> dict:
         """Each property's ``laws.Curve`` by key (a number is a constant one)."""
@@ -114,7 +114,7 @@ class Material(ThermalMaterial):
         v = getattr(self, key)
         if isinstance(v, (int, float)):
             return float(v)
-        curve = laws.curve_of(v, key)
+        curve = self.curves()[key]
         return float(curve(rise if curve.variable == "temperature_rise" else (water_content or 0.0)))
 
 

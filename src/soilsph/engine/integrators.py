@@ -132,6 +132,12 @@ class TRBDF2(Integrator):
     name = "trbdf2"
     gamma = 2.0 - math.sqrt(2.0)
 
+    @classmethod
+    def bdf2_weights(cls) -> tuple[float, float]:
+        """(a1, a0): the BDF2 stage solves u - c dt f(u) = a1 u_gamma - a0 u_n."""
+        g = cls.gamma
+        return 1.0 / (g * (2.0 - g)), (1.0 - g) ** 2 / (g * (2.0 - g))
+
     def __init__(self, physics, step):
         super().__init__(physics, step)
         self._lu: dict[float, tuple] = {}
@@ -176,8 +182,7 @@ class TRBDF2(Integrator):
         lu = self._factors(dt)
         src = self.physics.source
         theta, w = state.theta.copy(), None if state.w is None else state.w.copy()
-        a1 = 1.0 / (g * (2.0 - g))
-        a0 = (1.0 - g) ** 2 / (g * (2.0 - g))
+        a1, a0 = self.bdf2_weights()
         ab = (1.0 - g) / (2.0 - g) * dt
         for k in range(n):
             at, aw = self._rhs(theta, w)
@@ -220,11 +225,17 @@ class RKL2(Integrator):
         super().__init__(physics, step)
         self.step_given = step is not None
 
-    def stages(self, dt: float) -> int:
-        ratio = dt / (self.safety * self.physics.explicit_step_limit())
+    def stages(self, dt: float, state: State | None = None) -> int:
+        """The fewest stages stable at step dt, from the bound at ``state`` (``_limit``)."""
+        ratio = dt / (self.safety * self._limit(state))
         # smallest s with (s^2 + s - 2)/4 >= ratio
         s = math.ceil(0.5 * (-1.0 + math.sqrt(9.0 + 16.0 * ratio)))
         return max(2, s)
+
+    def _limit(self, state: State | None) -> float:
+        """The explicit limit a step from ``state`` is stable under: linear ground's is one
+        for every state."""
+        return self.physics.explicit_step_limit()
 
     def _rhs(self, theta, w, out_t, out_w):
         self.physics.rate(theta, w, out_t, out_w)
@@ -233,9 +244,8 @@ class RKL2(Integrator):
     def advance(self, state, t0, t1, chunk_done=None):
         step = self.step if self.step_given else min(self.step, (t1 - t0) / self.steps_per_output)
         n, dt = _segments(t0, t1, step)
-        s = self.stages(dt)
         for k in range(n):
-            self._one(state, dt, s)
+            self._one(state, dt, self.stages(dt, state))
             self.steps += 1
             if chunk_done is not None and (k % 20 == 19 or k == n - 1):
                 chunk_done(t0 + (k + 1) * dt, dt, state)

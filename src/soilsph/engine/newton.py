@@ -19,8 +19,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from ..errors import StabilityError, StepRefused
-from .integrators import RKL2, Integrator, _segments
+from ..errors import StabilityError
+from ..methods import INTEGRATORS as SPECS
+from .integrators import RKL2, TRBDF2, ExplicitEuler, Integrator, _segments
 
 #: Newton stops when the update is below this share of the state's size.
 NEWTON_TOLERANCE = 1e-10
@@ -34,10 +35,10 @@ KRYLOV_TOLERANCE = 1e-11
 SMALLEST_LOAD_STEP = 1.0 / 1024
 
 
-class NonlinearEuler(Integrator):
-    """Explicit Euler at each state's bound (default: half of it, as in linear ground)."""
+class NonlinearEuler(ExplicitEuler):
+    """Explicit Euler at each state's bound (by default at the registry's share of it, as in
+    linear ground); a given step above the bound at the start is refused (``check``)."""
 
-    name = "euler"
     chunk = 20
 
     def __init__(self, physics, step):
@@ -45,18 +46,13 @@ class NonlinearEuler(Integrator):
         self.shortened = 0
         super().__init__(physics, step)
 
-    def check(self):
-        limit = self.physics.explicit_step_limit()
-        if self.step > limit:
-            raise StepRefused(step=self.step, limit=limit)
-
     def record(self):
         return {"steps_shortened": int(self.shortened)}
 
     def _step_now(self, state):
         limit = self.physics.explicit_step_limit(state.theta, state.w)
         if not self.step_given:
-            return self.step if limit >= 2 * self.step else 0.5 * limit
+            return min(self.step, SPECS[self.name].default_limits * limit)
         if self.step > limit:
             self.shortened += 1
             return limit
@@ -85,23 +81,8 @@ class NonlinearEuler(Integrator):
 class NonlinearRKL2(RKL2):
     """RKL2 with its stage count from each step's starting state."""
 
-    def stages(self, dt: float, state=None) -> int:
-        limit = self.physics.explicit_step_limit(*(() if state is None else (state.theta, state.w)))
-        ratio = dt / (self.safety * limit)
-        return max(2, math.ceil(0.5 * (-1.0 + math.sqrt(9.0 + 16.0 * ratio))))
-
-    def advance(self, state, t0, t1, chunk_done=None):
-        step = self.step if self.step_given else min(self.step, (t1 - t0) / self.steps_per_output)
-        n, dt = _segments(t0, t1, step)
-        for k in range(n):
-            self._one(state, dt, self.stages(dt, state))
-            self.steps += 1
-            if chunk_done is not None and (k % 20 == 19 or k == n - 1):
-                chunk_done(t0 + (k + 1) * dt, dt, state)
-
-    def _rhs(self, theta, w, out_t, out_w):
-        self.physics.rate(theta, w, out_t, out_w)
-        self.operator_applications += 1
+    def _limit(self, state):
+        return self.physics.explicit_step_limit(*(() if state is None else (state.theta, state.w)))
 
 
 class _Newton:
@@ -217,7 +198,7 @@ class NonlinearTRBDF2(Integrator, _Newton):
     c (L(k) theta + q) and w - r_w = c (L(D_w) w + L_series theta), c = gamma dt / 2."""
 
     name = "trbdf2"
-    gamma = 2.0 - math.sqrt(2.0)
+    gamma = TRBDF2.gamma
 
     def __init__(self, physics, step):
         self._init_counts()
@@ -240,22 +221,17 @@ class NonlinearTRBDF2(Integrator, _Newton):
             self.operator_applications += 1
             cap = state.values["heat_capacity"][:n]
             g_t = cap * (theta - r_t) - c * bal_t
-            diag = [cap]
-            if moist:
-                g_w = (w - r_w) - c * bal_w
-                dcap = state.slopes["heat_capacity"] * (theta - r_t)
-                rise = ph.curves["heat_capacity"].by_rise[ph.material[:n]]
+            if not moist:  # heat alone: C has no water content to depend on
+                return g_t, lambda: sp.diags(cap) - c * ph.jacobian(theta, w, state)
+            g_w = (w - r_w) - c * bal_w
 
+            def jac():
+                # C(w) (theta - r_theta): d/dtheta C, d/dw C'(w) (theta - r_theta)
+                own = sp.bmat([[sp.diags(cap), sp.diags(state.slopes["heat_capacity"] * (theta - r_t))],
+                               [None, sp.identity(n)]], format="csr")
+                return own - c * ph.jacobian(theta, w, state)
 
-                def jac():
-                    own = sp.bmat([[sp.diags(cap + np.where(rise, dcap, 0.0)), sp.diags(np.where(rise, 0.0, dcap))],
-                                   [None, sp.identity(n)]], format="csr")
-                    return own - c * ph.jacobian(theta, w, state)
-
-                return np.concatenate([g_t, g_w]), jac
-            rise = ph.curves["heat_capacity"].by_rise[ph.material[:n]]
-            dcap = np.where(rise, state.slopes["heat_capacity"] * (theta - r_t), 0.0)
-            return g_t, lambda: sp.diags(cap + dcap) - c * ph.jacobian(theta, w, state)
+            return np.concatenate([g_t, g_w]), jac
 
         u0 = np.concatenate(guess) if moist else guess[0]
         return self._newton(g_and_j, u0.copy(), _scale(ph, *guess), 2 if moist else 1)
@@ -273,8 +249,7 @@ class NonlinearTRBDF2(Integrator, _Newton):
         if not ok:
             return None
         mt, mw = _split(ph, u)
-        a1 = 1.0 / (g * (2.0 - g))
-        a0 = (1.0 - g) ** 2 / (g * (2.0 - g))
+        a1, a0 = TRBDF2.bdf2_weights()
         u, ok, _ = self._stage(c, a1 * mt - a0 * theta, None if not moist else a1 * mw - a0 * w, (mt, mw))
         return _split(ph, u) if ok else None
 

@@ -106,6 +106,8 @@ class NonlinearPhysics:
             out, slope = np.empty(nb), np.empty(nb)
             c.at(self.material[n:], self.initial_water, zeros, zeros, out, slope)
             self._beyond[key] = out
+        # Whether each particle's coefficient is in its rise (else its water content), for the Jacobian.
+        self._rise = {key: c.by_rise[self.material] for key, c in self.curves.items()}
         self.capacity0 = self.coefficients(np.zeros(n), np.zeros(n) if self.has_moisture else None).values[
             "heat_capacity"][:n].copy()
 
@@ -182,7 +184,7 @@ class NonlinearPhysics:
         """theta obeys a maximum principle (0 <= theta <= t max q / min C); w none that is
         known a priori, so only its finiteness is checked."""
         largest = self.forcing.largest_rate() if self.forcing else float(np.max(self.source, initial=0.0))
-        lowest = min(float(np.min(c.values)) for c in [self.curves["heat_capacity"]])
+        lowest = float(np.min(self.curves["heat_capacity"].values))
         return largest * float(np.max(self.capacity0)) / lowest * t * (1 + 1e-6) + 1e-300, np.inf
 
     # -- Newton ------------------------------------------------------------------------------
@@ -197,7 +199,7 @@ class NonlinearPhysics:
         blocks = [np.zeros(pattern.nnz) for _ in range(4 if moist else 1)]
         empty = np.empty(0)
         empty_b = np.empty(0, dtype=np.bool_)
-        rise = {key: self.curves[key].by_rise[self.material] for key in self.curves}
+        rise = self._rise
         zeros = np.zeros(pattern.nnz)
         loops.jacobian(row_start, read, sign, partner, weight, diagonal, entry, n, theta,
                        w if moist else empty, v["conductivity"], s["conductivity"],
