@@ -169,6 +169,11 @@ def test_the_cylinder_and_the_rod_take_their_own_shapes():
     index = sc.particle_materials(sc.build_particles())
     x = sc.build_particles().position[:, 0]
     assert np.all(index[(x >= 0.8) & (x <= 2.0)] == 1) and np.all(index[x < 0.8] == 0)
+    # and it runs: the source heats its stretch at its own material's capacity
+    rod["time"].update(end=0.01, outputs=[0.01])
+    rod["time"].pop("step", None)
+    ds = simulate(parse_scenario(rod), exact=False)
+    assert float(ds.temperature.max()) > rod["initial"]["temperature"]
 
 
 def test_the_maps_show_the_materials_and_where_they_meet(tmp_path, monkeypatch):

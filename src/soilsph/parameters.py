@@ -180,6 +180,11 @@ class ThermalMaterial(WithAlternatives):
         """Whether it gives conductivity and heat capacity, not a thermal diffusivity alone."""
         return self.heat_capacity is not None
 
+    def value_at(self, key: str, water_content: float | None = None, rise: float = 0.0) -> float:
+        """The property ``key`` at a state: a number here, whatever the state (a material
+        whose properties are laws evaluates them, ``materials.Material``)."""
+        return float(getattr(self, key))
+
     thermal_diffusivity: Diffusivity = Field(
         description="lambda, m^2/s; or give conductivity and heat_capacity, and lambda is their ratio")
     conductivity: Conductivity | None = Field(None, description="k, W/(m K): with heat_capacity, instead of "

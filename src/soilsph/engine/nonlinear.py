@@ -75,6 +75,7 @@ class NonlinearPhysics:
     forcing: Forcing | None = None
     _terms: tuple = field(default=None, repr=False)
     _beyond: dict = field(default=None, repr=False)
+    _initial_limit: float | None = field(default=None, repr=False)
 
     is_linear = False
     is_uniform = False
@@ -166,6 +167,9 @@ class NonlinearPhysics:
         """2 / (a bound on the spectral radius of the rate's Jacobian, frozen coefficients) at
         this state (the initial state where none is given), s."""
         n = self.size
+        initial = state is None and theta is None and w is None
+        if initial and self._initial_limit is not None:
+            return self._initial_limit  # asked by the set-up, the integrator and the records alike
         if state is None:
             state = self.coefficients(np.zeros(n) if theta is None else theta,
                                       None if not self.has_moisture else (np.zeros(n) if w is None else w))
@@ -174,7 +178,10 @@ class NonlinearPhysics:
         heat, moist = loops.row_sums(row_start, partner, weight, v["conductivity"], v["heat_capacity"],
                                      v.get("moisture_diffusivity", np.empty(0)), n)
         rho = max(float(heat.max(initial=0.0)), float(moist.max(initial=0.0)))
-        return np.inf if rho == 0 else 2.0 / rho
+        limit = np.inf if rho == 0 else 2.0 / rho
+        if initial:
+            self._initial_limit = limit
+        return limit
 
     def spectral_radius(self) -> float:
         """At the initial state: the run's records' counterpart of linear ground's."""

@@ -150,17 +150,17 @@ class Scene(Ground, Model):
         def each(value_of):
             return np.array([float(value_of(m)) for m in table])[index]
 
-        def at_start(key):  # a law at the initial state (rise 0, water content w0), a number as it is
-            return lambda m: m.value_at(key, w0) if hasattr(m, "value_at") else getattr(m, key)
+        def at_start(key):  # each property at the initial state (rise 0, water content w0)
+            return lambda m: m.value_at(key, w0)
 
-        def diffusivity(m):
+        def diffusivity(m):  # as stated, or of a law's k and C at the start
             if m.thermal_diffusivity is not None:
                 return m.thermal_diffusivity
-            return at_start("conductivity")(m) / at_start("heat_capacity")(m)
+            return m.value_at("conductivity", w0) / m.value_at("heat_capacity", w0)
 
         return Properties(
-            conductivity=each(lambda m: at_start("conductivity")(m) if m.has_capacity else m.thermal_diffusivity),
-            heat_capacity=each(lambda m: at_start("heat_capacity")(m) if m.has_capacity else 1.0),
+            conductivity=each(lambda m: m.value_at("conductivity", w0) if m.has_capacity else m.thermal_diffusivity),
+            heat_capacity=each(lambda m: m.value_at("heat_capacity", w0) if m.has_capacity else 1.0),
             thermal_diffusivity=each(diffusivity),
             moisture_diffusivity=each(at_start("moisture_diffusivity")) if self.has_moisture else None,
             thermal_moisture_diffusivity=each(at_start("thermal_moisture_diffusivity")) if self.has_moisture else None)
