@@ -241,3 +241,28 @@ def test_every_integrator_reaches_the_same_drying_soil():
         assert float(np.abs(ds.moisture.values - euler.moisture.values).max()) < 1e-3 * float(
             np.abs(euler.moisture.values - 0.2).max())
     assert float(euler.moisture.min()) < 0.2  # it dried
+
+
+def test_the_nonlinear_rate_is_the_general_definition_across_interfaces(monkeypatch):
+    """Layered ground of two materials given as numbers, through the nonlinear loops: their
+    rate is the term-by-term definition (``interface.weighted_matrices``) to round-off, the
+    same pair means across the interface (harmonic for k and D_w, the series rule for D_T)."""
+    from soilsph.engine.interface import weighted_matrices
+
+    soil = {"conductivity": 1.0, "heat_capacity": 2e6, "moisture_diffusivity": 1.5e-6,
+            "thermal_moisture_diffusivity": 1e-8}
+    clay = {"conductivity": 0.6, "heat_capacity": 2.6e6, "moisture_diffusivity": 4e-7,
+            "thermal_moisture_diffusivity": 3e-9}
+    sc = trench(0.05, soil, {"temperature": 15.0, "moisture": 0.2}, materials={"clay": clay},
+                regions=[{"material": "clay", "layer": {"top": 0.5}}])
+    monkeypatch.setattr(Material, "is_linear", property(lambda self: False))
+    engine = Engine.build(sc)
+    ph = engine.physics
+    assert not ph.is_linear
+    heat, moisture, coupling = weighted_matrices(engine.operator, engine.particles, sc.properties(engine.particles))
+    theta, w = _state(ph, seed=3)
+    out_t, out_w = np.empty(ph.size), np.empty(ph.size)
+    ph.rate(theta, w, out_t, out_w)
+    want_t, want_w = heat @ theta + ph.source, moisture @ w + coupling @ theta
+    assert np.max(np.abs(out_t - want_t)) < 1e-12 * np.max(np.abs(want_t))
+    assert np.max(np.abs(out_w - want_w)) < 1e-12 * np.max(np.abs(want_w))
