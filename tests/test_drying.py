@@ -266,3 +266,17 @@ def test_the_nonlinear_rate_is_the_general_definition_across_interfaces(monkeypa
     want_t, want_w = heat @ theta + ph.source, moisture @ w + coupling @ theta
     assert np.max(np.abs(out_t - want_t)) < 1e-12 * np.max(np.abs(want_t))
     assert np.max(np.abs(out_w - want_w)) < 1e-12 * np.max(np.abs(want_w))
+
+
+def test_a_bad_law_beside_a_source_given_by_power_is_named_as_the_law():
+    """A power converts by the heat capacity at the source; where the material is not yet
+    valid (here its conductivity table), the material's own field is named, not the power."""
+    d = uniform_dict("buried")
+    d["material"] = {**DRYING, "conductivity": {"water_content": [0.0, 0.1, 0.2], "value": [1.0, 2.0]}}
+    d["initial"] = {"temperature": 15.0, "moisture": 0.2}
+    d["time"] = {"integrator": "steady"}
+    for s in d["sources"]:
+        s.pop("strength")
+        s["power"] = 30.0
+    with pytest.raises(ScenarioError, match=r"^material\.conductivity\.value: one value per water content"):
+        parse_scenario(d)

@@ -69,7 +69,9 @@ def _material_at(data: dict, region, centre) -> object:
 
 def _at_start(material: object, data: dict) -> object:
     """A material block (as given) whose heat capacity is a law, with the law's value at the
-    initial water content in its place: a source's power and strength convert at the start."""
+    initial water content in its place: a source's power and strength convert at the start.
+    None where the block is no valid material (``power_and_strength`` then leaves the source
+    as given)."""
     if not isinstance(material, dict) or not isinstance(material.get("heat_capacity"), dict):
         return material
     from ..materials import Material
@@ -79,7 +81,7 @@ def _at_start(material: object, data: dict) -> object:
         w0 = (data.get("initial") or {}).get("moisture")
         return {**material, "heat_capacity": parsed.value_at("heat_capacity", w0 if isinstance(w0, float) else None)}
     except (ValueError, TypeError):
-        return material  # its own fields say what is wrong
+        return None  # not yet a material: its own fields say what is wrong, not the source's power
 
 
 @dataclass(frozen=True)
