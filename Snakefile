@@ -57,6 +57,8 @@ rule all:
         [both(f"atlas_{s}_{kind}") for s in SWEEPS for kind in SWEEPS[s].figures],
         both("atlas_cylinder_error_profiles") if "cylinder" in SWEEPS else [],
         [both(f"buried_{kind}") for kind in BURIED_FIGURES] if CFG.buried_scene else [],
+        both("drying_maps") if CFG.drying_scene else [],
+        both("drying_sources") if CFG.drying_scene and CFG.drying_linear_scene else [],
         "results/stability/report.md" if CFG.stability_report else [],
 
 
@@ -159,6 +161,38 @@ rule figure_buried:
         "results/logs/buried_{kind}.log",
     shell:
         "soilsph figure buried_{wildcards.kind} {input} -o {output.png} 2> {log}"
+
+
+rule figure_drying_maps:
+    input:
+        f"results/runs/{CFG.drying_scene}.nc",
+    output:
+        png=report("results/figures/drying_maps.png", caption="config/report/drying.rst", category="Soil that dries"),
+        pdf="results/figures/drying_maps.pdf",
+    threads: 1
+    conda:
+        "config/envs/soilsph.yaml"
+    log:
+        "results/logs/drying_maps.log",
+    shell:
+        "soilsph figure drying_maps {input} -o {output.png} 2> {log}"
+
+
+rule figure_drying_sources:
+    input:
+        f"results/runs/{CFG.drying_scene}.nc",
+        f"results/runs/{CFG.drying_linear_scene}.nc",
+    output:
+        png=report("results/figures/drying_sources.png", caption="config/report/drying.rst",
+                   category="Soil that dries"),
+        pdf="results/figures/drying_sources.pdf",
+    threads: 1
+    conda:
+        "config/envs/soilsph.yaml"
+    log:
+        "results/logs/drying_sources.log",
+    shell:
+        "soilsph figure drying_sources {input} -o {output.png} 2> {log}"
 
 
 rule sweep_point_file:

@@ -1,10 +1,12 @@
 # The pipeline's settings, validated by soilsph.workflow.config.PipelineConfig (a typo fails).
 # Scene files live in config/scenes/<name>.yaml.
 
-scenes: [rod, cylinder, buried]  # run as they are into results/runs/<name>.nc
+scenes: [rod, cylinder, buried, drying, drying_linear]  # run as they are into results/runs/<name>.nc
 rod_scene: rod                   # figure 5
 cylinder_scene: cylinder         # figures 7-10
 buried_scene: buried             # the buried sources' maps and temperatures
+drying_scene: drying             # soil that dries: water content and conductivity maps
+drying_linear_scene: drying_linear  # ... and its source temperature beside the linear model's
 
 arrangement_figures:             # figures 2-4: the cylinder scene's particles, coarse
   base: cylinder
@@ -63,6 +65,23 @@ sweep_sets:
         materials.backfill.conductivity: [1.0, 1.3, 1.6, 2.0, 2.5]
       figures: [response]
       label: "backfill conductivity (W/(m K)); the native soil's is 1.0"
+    load:                         # thermal runaway: the cables' steady state against their load, in soil that dries
+      base: buried
+      fixed:                      # IEC 60287's two-zone soil, moist inside and dry beyond a critical rise
+        time: {integrator: steady}
+        material: {conductivity: {two_zone: {moist: 1.0, dry: 0.4, critical_rise: 15.0, transition: 10.0}}, heat_capacity: 2.0e6}
+        materials: {}
+        regions: []
+        initial: {temperature: 15.0}
+        particles.spacing: 0.0125 # m: R/4
+        sources.0.strength: 2.0e-3  # K/s: 31.4 W/m per cable at load 1
+        sources.1.strength: 2.0e-3
+        sources.2.strength: 2.0e-3
+      vary:
+        load: [0.25, 0.5, 0.75, 1.0, 1.25, 1.5]
+        material.conductivity.two_zone.dry: [1.0, 0.5, 0.4]   # W/(m K): 1.0 is soil that does not dry
+      figures: [response]
+      label: "load (every cable's power over 31.4 W/m)"
   full:
     cylinder:
       base: cylinder

@@ -141,6 +141,11 @@ def reduced_workflow(work: Path) -> Path:
     buried["particles"]["spacing"] = 0.025
     buried["time"] = {**buried["time"], "end": 172800.0, "outputs": [43200.0, 86400.0, 129600.0, 172800.0]}
     scene_file(work, "buried").write_text(yaml.safe_dump(buried))
+    for name in ("drying", "drying_linear"):
+        drying = read_yaml(scene_file(work, name))
+        drying["domain"]["radius"] = 1.5
+        drying["time"] = {**drying["time"], "end": 864000.0, "outputs": [86400.0, 432000.0, 864000.0]}
+        scene_file(work, name).write_text(yaml.safe_dump(drying))
     cfg = read_yaml(work / "config" / "config.yaml")
     small = cfg["sweep_sets"]["small"]
     small["cylinder"]["fixed"]["domain.radius"] = 1.5
@@ -151,6 +156,8 @@ def reduced_workflow(work: Path) -> Path:
     small["rod"]["vary"] = {"spacing_ratio": [10, 25], "operator": ["brookshaw", "corrected"]}
     small["rod"]["fixed"] = {"time.step": None, "time.end": 0.5, "time.outputs": [0.5]}
     small["buried"]["vary"] = {"spacing_ratio": [2, 4], "operator": ["corrected"]}
+    small["load"]["fixed"]["particles.spacing"] = 0.025
+    small["load"]["vary"] = {"load": [0.5, 1.0], "material.conductivity.two_zone.dry": [1.0, 0.4]}
     cfg["stability_report"] = False
     (work / "config" / "config.yaml").write_text(yaml.safe_dump(cfg))
     return work

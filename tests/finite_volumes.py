@@ -120,6 +120,18 @@ def _radial_faces(radii, spacing):
     return faces, ring
 
 
+def _half_cells(faces, centres, heated):
+    """The half-cells each side of every inner face, and the last cell's at the held face,
+    each as the slab of equal resistance (``_radial_operator``): the plain distance in the
+    ``heated`` cells, face * |ln(face / centre)| elsewhere."""
+    def half(face, centre, cells):
+        return np.where(heated[cells], np.abs(face - centre), face * np.abs(np.log(face / centre)))
+
+    inner = faces[1:-1]
+    return (half(inner, centres[:-1], slice(0, -1)), half(inner, centres[1:], slice(1, None)),
+            half(faces[-1:], centres[-1:], slice(-1, None)))
+
+
 def _radial_operator(faces, centres, heated, coefficient):
     """Per-radian face fluxes as a matrix: sum over faces of c_f (u_nb - u_P).
 
@@ -130,13 +142,8 @@ def _radial_operator(faces, centres, heated, coefficient):
     which the plain distance is exact."""
     n = centres.size
     inner = faces[1:-1]
-
-    def half(face, centre, cells):
-        return np.where(heated[cells], np.abs(face - centre), face * np.abs(np.log(face / centre)))
-
-    h_lo, h_hi = half(inner, centres[:-1], slice(0, -1)), half(inner, centres[1:], slice(1, None))
+    h_lo, h_hi, outer = _half_cells(faces, centres, heated)
     c = inner * coefficient(np.arange(n - 1), np.arange(1, n), h_lo, h_hi)
-    outer = half(faces[-1:], centres[-1:], slice(-1, None))
     held = faces[-1] * coefficient(np.array([n - 1]), None, outer, np.zeros(1))
     main = np.zeros(n)
     main[:-1] -= c
@@ -226,6 +233,121 @@ def radial_composite(*, radii, spacing, power, conductivities, heat_capacities=N
             w[t] = u[n:].copy()
         last = t
     return centres, theta, (w if coupled else None)
+
+
+# -- the drying cylinder: radial finite volumes, nonlinear ---------------------------------
+# The same cells and faces, each coefficient a function of the state; TR-BDF2 on the
+# method-of-lines system, Newton at each implicit stage.
+
+
+def radial_nonlinear(*, source_radius, outer_radius, spacing, power_density, conductivity, heat_capacity,
+                     moisture_diffusivity, thermal_moisture_diffusivity, initial_water, times, steps,
+                     tolerance=1e-12):
+    """theta and w on cell centres of C(w) dtheta/dt = (1/r)(r k theta')' + q and dw/dt =
+    (1/r)(r (D_w w' + D_T theta'))', q = ``power_density`` (W/m^3) in r < R =
+    ``source_radius``, from theta = 0 and w = ``initial_water`` at t = 0, both held there at
+    r = ``outer_radius``: ground whose properties follow its state, which has no exact
+    transient, so that soilsph's nonlinear loops have a reference made another way.
+
+    Each property is a callable of (w, theta) arrays, w the absolute water content and theta
+    the rise (K), returning an array (or a number).  The cells are radial_composite's (equal
+    ones in the source and outside it, a face at R), and so are the faces: a coefficient
+    there is the harmonic mean of its two cells' values weighted by their half-cells (shells
+    of equal resistance outside the source), D_T's that of D_T alone (radial_composite's
+    cross_mean="harmonic", consistent where the coefficients are continuous in r, as laws
+    of a continuous state are); a held face takes the last cell's value.  A zero on either
+    side (D_T in dry soil) makes the face pass nothing.
+
+    Time: TR-BDF2 (as radial_composite) on u' = f(u), f = ((1/r)(r k theta')' + q) / C(w)
+    and the water's balance, with ``steps`` equal steps between consecutive output
+    ``times``; each implicit stage u = a + c f(u) is solved by Newton with the
+    finite-difference Jacobian of f, which is exact in pattern: a cell's f depends on its
+    own and its two neighbours' theta and w alone, so perturbing every third cell of one
+    field at once (three colours per field, six evaluations of f) gives every column.
+    splu solves each Newton step; a stage is done when each field's step is below
+    ``tolerance`` of its largest value (Newton with no damping: where the state sits on a
+    law's kink, soil dried to where D_T vanishes, it may cycle, and then it raises).  The
+    unknowns are theta and w - w0, so that a small change of water keeps its digits.  With
+    constant callables this is radial_composite (cross_mean="harmonic") to round-off;
+    tests/test_drying_cylinder.py measures that and its second order in the spacing and
+    the step together.
+    Returns (centres, {t: theta}, {t: w}), w absolute."""
+    faces, ring = _radial_faces([source_radius, outer_radius], spacing)
+    centres = 0.5 * (faces[:-1] + faces[1:])
+    volume = 0.5 * (faces[1:] ** 2 - faces[:-1] ** 2)  # per radian, as the faces' coefficients
+    n = centres.size
+    h_lo, h_hi, h_out = _half_cells(faces, centres, ring == 0)
+    inner, edge = faces[1:-1], faces[-1]
+    q = np.where(ring == 0, float(power_density), 0.0) * volume
+    w0 = float(initial_water)
+    laws = (conductivity, heat_capacity, moisture_diffusivity, thermal_moisture_diffusivity)
+
+    def balance(values, u):
+        """Per radian: the sum over a cell's faces of c_f (u_nb - u_P), the held value 0."""
+        with np.errstate(divide="ignore"):  # a zero coefficient: a face that passes nothing
+            c = inner / (h_lo / values[:-1] + h_hi / values[1:])
+        flux = c * np.diff(u)
+        out = np.zeros(n)
+        out[:-1] += flux
+        out[1:] -= flux
+        out[-1] -= edge * values[-1] / h_out[0] * u[-1]
+        return out
+
+    def rate(u):
+        theta, change = u[:n], u[n:]
+        k, c, d_w, d_t = (np.broadcast_to(np.asarray(law(w0 + change, theta), dtype=float), (n,)) for law in laws)
+        return np.concatenate([(balance(k, theta) + q) / (c * volume),
+                               (balance(d_w, change) + balance(d_t, theta)) / volume])
+
+    cells = np.arange(n)
+
+    def jacobian(u, f0):
+        """df/du by forward differences, six evaluations (the colours above)."""
+        rows, cols, vals = [], [], []
+        size = np.concatenate([np.full(n, max(np.abs(u[:n]).max(), 1.0)),  # theta by its largest, 1 K at least
+                               np.maximum(np.abs(w0 + u[n:]), 1e-3)])  # w by the absolute water content
+        step = np.sqrt(np.finfo(float).eps) * size
+        for field in (0, n):
+            for colour in range(3):
+                j = cells[colour::3]
+                e = np.zeros(2 * n)
+                e[field + j] = step[field + j]
+                df = rate(u + e) - f0
+                for offset in (-1, 0, 1):
+                    nb = j + offset
+                    keep = (nb >= 0) & (nb < n)
+                    for out in (0, n):
+                        rows.append(out + nb[keep])
+                        cols.append(field + j[keep])
+                        vals.append(df[out + nb[keep]] / step[field + j[keep]])
+        return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(2 * n,) * 2)
+
+    identity = sp.identity(2 * n, format="csc")
+
+    def implicit(a, c, u):
+        """u = a + c f(u) by Newton from the guess u."""
+        for _ in range(50):
+            f0 = rate(u)
+            du = splu((identity - c * jacobian(u, f0)).tocsc()).solve(a + c * f0 - u)
+            u = u + du
+            if all(np.abs(du[s]).max() <= tolerance * np.abs(u[s]).max() for s in (slice(0, n), slice(n, None))):
+                return u
+        raise RuntimeError("Newton did not converge in 50 iterations")
+
+    g = 2.0 - np.sqrt(2.0)
+    u = np.zeros(2 * n)
+    theta, w = {}, {}
+    last = 0.0
+    for t in times:
+        dt = (t - last) / steps
+        for _ in range(steps):
+            f_n = rate(u)
+            mid = implicit(u + 0.5 * g * dt * f_n, 0.5 * g * dt, u + g * dt * f_n)
+            u = implicit((mid - (1 - g) ** 2 * u) / (g * (2 - g)), (1 - g) / (2 - g) * dt, u + (mid - u) / g)
+        theta[t] = u[:n].copy()
+        w[t] = w0 + u[n:]
+        last = t
+    return centres, theta, w
 
 
 def steady(*, half_width, depth, surface, sides, sources, h, thermal):

@@ -162,7 +162,7 @@ def config_copy(tmp_path):
 
 @pytest.mark.parametrize("edit, args, phrase", [
     (None, ["rod", "spacing_ratio~3/rule~centre/operator~corrected"], "sweep point 'spacing_ratio~3/"),
-    (None, ["sphere", "x~1"], "sweep 'sphere' is not one of ['backfill', 'buried', 'cylinder', 'rod']"),
+    (None, ["sphere", "x~1"], "sweep 'sphere' is not one of ['backfill', 'buried', 'cylinder', 'load', 'rod']"),
     ("atlas: full\n", ["rod", "x~1"], "atlas: duplicate key at line"),
     ("stray: 1\n", ["rod", "x~1"], "stray: Extra inputs"),
     (("[25, 50, 100, 200]", "[25, 0.5]"), ["rod", "spacing_ratio~0.5/rule~centre/operator~corrected"],

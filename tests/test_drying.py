@@ -280,3 +280,93 @@ def test_a_bad_law_beside_a_source_given_by_power_is_named_as_the_law():
         s["power"] = 30.0
     with pytest.raises(ScenarioError, match=r"^material\.conductivity\.value: one value per water content"):
         parse_scenario(d)
+
+
+def test_a_two_zone_soil_that_does_not_dry_is_linear_ground():
+    """dry = moist: the law is a constant, the run linear ground's to the bit, with its
+    exact solution (the linear exact solutions read the law's number)."""
+    law = {"conductivity": {"two_zone": {"moist": 1.0, "dry": 1.0, "critical_rise": 15.0, "transition": 10.0}},
+           "heat_capacity": 2.0e6}
+    number = {"conductivity": 1.0, "heat_capacity": 2.0e6}
+    runs = [simulate(trench(0.05, m, {"temperature": 15.0})) for m in (law, number)]
+    assert np.array_equal(runs[0].temperature.values, runs[1].temperature.values)
+    assert np.array_equal(runs[0].temperature_exact.values, runs[1].temperature_exact.values)
+    assert float(runs[0].temperature_error_l2[0]) < 1e-2
+
+
+# -- a manufactured steady state ---------------------------------------------------------------
+
+#: Smooth laws that vary strongly over the manufactured state's range of water content
+#: (0.15 to 0.25): Johansen's coarse conductivity, D_w of van Genuchten's sand (2.6e-7 to
+#: 1.4e-6 m^2/s), C = C_dry + C_water w, D_T in proportion to the water above theta_r.
+SMOOTH = {"conductivity": {"johansen": {"porosity": 0.43, "quartz": 0.9, "soil": "coarse"}},
+          "heat_capacity": {"dry": 1.14e6},
+          "moisture_diffusivity": {"van_genuchten": {"soil": "sand"}},
+          "thermal_moisture_diffusivity": {"water_content": [0.0, 0.045, 0.43], "value": [0.0, 0.0, 2e-8]}}
+BUMP = 0.4  # m, the manufactured fields' support, centred in the trench
+
+
+def _manufactured(x, y):
+    """theta* = 30 b, w* = w0 - 0.1 b, b = (1 - (r/rho)^2)^4 inside r < rho (C^3, zero with
+    its derivatives well inside the held edges): values, gradients and Laplacians of b."""
+    dx, dy = x, y + 0.5
+    s = (dx**2 + dy**2) / BUMP**2
+    inside = s < 1
+    u = np.where(inside, 1 - s, 0.0)
+    b = u**4
+    # db/dx = 4 u^3 (-2 dx / rho^2); laplacian b = -16 u^3 / rho^2 + 48 u^2 s / rho^2 ... in 2-D
+    g = -8 * u**3 / BUMP**2
+    lap = (-16 * u**3 + 48 * u**2 * s) / BUMP**2
+    return b, g * dx, g * dy, lap
+
+
+def test_a_manufactured_steady_state_converges_at_second_order_with_strongly_varying_laws(monkeypatch):
+    """A steady state with water flowing (not the Kirchhoff one): theta* and w* chosen, their
+    sources q = -div(k grad theta*) and s = -div(D_w grad w* + D_T grad theta*) from the laws'
+    formulas and slopes, put into the balances; Newton's steady state against theta* and w*,
+    relative L2 over the soil.  Measured at spacings 0.05, 0.025, 0.0125 m: theta 2.9e-2,
+    7.1e-3, 1.8e-3 (orders 2.03, 2.01); w 1.7e-2, 4.1e-3, 1.0e-3 (2.00, 2.00)."""
+    from soilsph.engine.nonlinear import NonlinearPhysics
+    from soilsph.laws import curve_of
+    from soilsph.materials import Material
+
+    w0, rise, dry = 0.25, 30.0, 0.1
+    laws = {k: curve_of(v, k) for k, v in Material(**SMOOTH)._given().items()}
+
+    def law(key, w):
+        c = laws[key]
+        return c(w), c.slope(w)
+
+    def sources(x, y):
+        b, bx, by, lap = _manufactured(x, y)
+        w = w0 - dry * b
+        k, dk = law("conductivity", w)
+        d_w, dd_w = law("moisture_diffusivity", w)
+        d_t, dd_t = law("thermal_moisture_diffusivity", w)
+        grad_b2 = bx**2 + by**2
+        # grad theta* = rise grad b, grad w* = -dry grad b
+        q = -(k * rise * lap + dk * (-dry) * rise * grad_b2)
+        s = -(d_w * (-dry) * lap + dd_w * dry**2 * grad_b2 + d_t * rise * lap + dd_t * (-dry) * rise * grad_b2)
+        return q, s
+
+    original = NonlinearPhysics.residual
+
+    def residual(self, theta, w, state, out_t, out_w, load=1.0):
+        original(self, theta, w, state, out_t, out_w, 0.0)
+        if not hasattr(self, "_made"):
+            pos = self.particles.position[: self.size]
+            self._made = sources(pos[:, 0], pos[:, 1])
+        out_t += load * self._made[0]
+        out_w += load * self._made[1]
+
+    monkeypatch.setattr(NonlinearPhysics, "residual", residual)
+    errors = {"theta": [], "w": []}
+    for spacing in (0.05, 0.025, 0.0125):
+        ds = simulate(trench(spacing, SMOOTH, {"temperature": 15.0, "moisture": w0}, strength=1e-12), exact=False)
+        b = _manufactured(ds.x.values, ds.y.values)[0]
+        volume = ds.volume.values
+        for name, numeric, exact in (("theta", ds.temperature.values[0] - 15.0, rise * b),
+                                     ("w", ds.moisture.values[0] - w0, -dry * b)):
+            errors[name].append(float(np.sqrt(np.sum(volume * (numeric - exact) ** 2) / np.sum(volume * exact**2))))
+    for name, e in errors.items():
+        assert np.all(orders(e) >= 1.5) and e[-1] < 2e-3, (name, errors)

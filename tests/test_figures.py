@@ -13,7 +13,7 @@ import pytest
 import xarray as xr
 import yaml
 
-from soilsph import simulate, write
+from soilsph import parse_scenario, simulate, write
 from soilsph.workflow import figures
 from soilsph.workflow import sweeps as atlas
 from soilsph.results import InadmissibleMoistureWarning, particle_dataset
@@ -39,6 +39,13 @@ def files(tmp_path_factory):
         out["cylinder"] = write(simulate(long_cylinder), tmp / "cylinder.nc")
     out["particles"] = write(particle_dataset(cylinder(particles={"spacing": 0.1}, domain={"radius": 1.0})),
                              tmp / "annular.nc")
+    # The shipped drying sand and its linear counterpart in a small disk, at twice the load,
+    # over 30 days: a dry zone forms.
+    for name in ("drying", "drying_linear"):
+        d = scene_dict(name)
+        d["domain"], d["particles"]["spacing"], d["source"]["strength"] = {"radius": 1.5}, 0.1, 1e-4
+        d["time"].update(end=30 * DAY, outputs=[DAY, 10 * DAY, 30 * DAY])
+        out[name] = write(simulate(parse_scenario(d), exact=False), tmp / f"{name}.nc")
     sweeps = {
         "cylinder": Sweep(base="cylinder", fixed={"domain.radius": 1.0, "time.end": DAY, "time.outputs": [DAY]},
                           vary={"spacing_ratio": [3, 4], "arrangement": ["rectangular", "annular"],
@@ -88,6 +95,7 @@ CALLS = {
     "work_precision": lambda f: [f["cylinder_sweep"]],
     "convergence": lambda f: [f["cylinder_sweep"]],
     "error_profiles": lambda f: f["cylinder_runs"][:4],
+    "drying_sources": lambda f: [f["drying"], f["drying_linear"]],
 }
 
 
@@ -194,3 +202,28 @@ def test_importing_the_figures_leaves_the_backend_and_pyplot_alone(files, tmp_pa
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["svg", "False"]
     assert (tmp_path / "rod.png").read_bytes().startswith(b"\x89PNG")
+
+
+def test_the_drying_maps_outline_the_dry_zone(files, drawn, tmp_path):
+    """Water content and conductivity at each picked time; where the soil has dried below
+    half its initial water, a red contour at that water content."""
+    figures.draw("drying_maps", files["drying"], output=tmp_path / "maps.png")
+    (fig,) = drawn
+    assert (tmp_path / "maps.pdf").stat().st_size > 1000
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert "conductivity (W/(m·K))" in labels and "volumetric water content (–)" in labels, labels
+    ds = xr.open_dataset(files["drying"])
+    assert float(ds.moisture.values[-1].min()) < 0.125  # it did dry ...
+    last = [a for a in fig.axes if a.get_title() == "t = 30 d"]
+    assert last and all(any(np.allclose(c.get_edgecolor()[0][:3], (1, 0, 0)) for c in a.collections if
+                            hasattr(c, "get_edgecolor") and len(c.get_edgecolor())) for a in last)  # ... outlined
+
+
+def test_the_drying_sources_read_as_hotter_than_the_linear_model(files, drawings):
+    """The source's mean temperature is drawn for both soils, the drying one hotter at the
+    end: the drawn lines are the runs' own source means."""
+    _, kept = drawings
+    fig = kept["drying_sources"]
+    lines = {l.get_label(): l for l in fig.axes[0].get_lines()}
+    drying, linear = lines["soil that dries"].get_ydata(), lines["linear model"].get_ydata()
+    assert drying[-1] > linear[-1] and drying[0] == pytest.approx(linear[0], abs=0.05)

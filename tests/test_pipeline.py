@@ -15,7 +15,8 @@ FIGURES = ["fig02_rectangular", "fig03_staggered", "fig04_annular", "fig05_rod",
            "fig07_temperature_profiles", "fig08_moisture_profiles", "fig09_temperature_histories",
            "fig10_moisture_histories", "atlas_cylinder_work_precision", "atlas_cylinder_convergence",
            "atlas_rod_work_precision", "atlas_rod_convergence", "atlas_cylinder_error_profiles",
-           "atlas_buried_work_precision", "atlas_buried_convergence", "buried_maps", "buried_sources"]
+           "atlas_buried_work_precision", "atlas_buried_convergence", "buried_maps", "buried_sources",
+           "drying_maps", "drying_sources", "atlas_load_response"]
 
 
 def test_every_figure_is_produced(workflow):

@@ -32,7 +32,12 @@ def scene(request):
 
 
 def test_every_scene_has_a_file_and_a_coarse_version():
-    assert sorted(SCENES) == sorted(p.stem for p in SCENE_FILES.glob("*.yaml"))
+    """A file named after each scene; the other files (drying.yaml, ...) are scenes of these."""
+    from soilsph import load_scenario
+
+    files = {p.stem: p for p in SCENE_FILES.glob("*.yaml")}
+    assert set(SCENES) <= set(files)
+    assert all(load_scenario(path).scene in SCENES for path in files.values())
     assert set(COARSE) <= set(SCENES)
 
 

@@ -94,6 +94,46 @@ def test_the_config_enumerates_the_points_that_a_path_names():
         cfg.sweep_point("cylinder", "spacing_ratio~6/arrangement~annular/rule~centre/operator~brookshaw")
 
 
+def test_load_scales_every_source_its_schedule_kept(tmp_path):
+    """``load`` multiplies each source's strength (a schedule's every piece) and power,
+    after the fixed values; the shipped load sweep's points are the shipped cables at
+    those factors, a refusal names its point."""
+    cfg = load_config(ROOT / "config" / "config.yaml")
+    for point in cfg.sweep_points("load"):
+        for s in point.scenario.sources:
+            assert s.schedule.strengths[0] == pytest.approx(2.0e-3 * point.values["load"], rel=1e-15)
+    scene = tmp_path / "buried.yaml"
+    scene.write_text(yaml.safe_dump(scene_dict("buried")))
+    base = load_scenario(scene)
+    (point,) = atlas.sweep_points("buried", Sweep(base="buried", vary={"load": [1.5]}), scene)
+    for given, scaled in zip(base.sources, point.scenario.sources):
+        assert scaled.schedule.starts == given.schedule.starts and scaled.schedule.period == given.schedule.period
+        assert scaled.schedule.strengths == pytest.approx([1.5 * q for q in given.schedule.strengths], rel=1e-15)
+    with pytest.raises(ScenarioError, match=r"at load~-1: load: a factor on every source's strength must be a "
+                                            r"positive number \(got -1\)"):
+        atlas.sweep_points("buried", Sweep(base="buried", vary={"load": [-1]}), scene)
+
+
+def test_a_nonlinear_sweep_gathers_in_the_process_that_ran_it(tmp_path):
+    """A run caches its exact solution's transform on its scenario; the gather still knows
+    the point it ran (fields compared, not that cache)."""
+    scene = tmp_path / "buried.yaml"
+    scene.write_text(yaml.safe_dump(scene_dict("buried")))
+    two_zone = {"two_zone": {"moist": 1.0, "dry": 0.4, "critical_rise": 15.0, "transition": 10.0}}
+    sweep = Sweep(base="buried", fixed={"time": {"integrator": "steady"}, "materials": {}, "regions": [],
+                                        "material": {"conductivity": two_zone, "heat_capacity": 2.0e6},
+                                        "initial": {"temperature": 15.0}, "particles.spacing": 0.05,
+                                        **{f"sources.{k}.strength": 2.0e-3 for k in range(3)}},
+                  vary={"load": [0.5, 1.0]})
+    points = atlas.sweep_points("buried", sweep, scene)
+    runs = [tmp_path / f"{k}.nc" for k in range(len(points))]
+    for point, run in zip(points, runs):
+        atlas.run_point(point, run)
+    ds = atlas.gather("buried", sweep, points, runs)
+    hottest = ds.hottest_source_temperature.isel(time=-1).values
+    assert hottest[1] - 15.0 > 2 * (hottest[0] - 15.0)  # the soil dried beyond the critical rise: more than linear
+
+
 def test_a_point_that_makes_a_bad_scenario_is_refused_naming_the_point(rod_scene):
     sweep = Sweep(base="rod", vary={"spacing_ratio": [25, 0.5]})
     with pytest.raises(ScenarioError, match=r"rod.yaml at spacing_ratio~0.5: particles.spacing: the source"):

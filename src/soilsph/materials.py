@@ -86,6 +86,15 @@ class Material(ThermalMaterial):
     def has_moisture(self) -> bool:
         return self.moisture_diffusivity is not None
 
+    def as_numbers(self) -> Material:
+        """Linear ground's material with every property a number: itself, or, where a law
+        is constant (a two-zone soil whose dry and moist agree, a flat table), its value;
+        the exact solutions of linear ground read numbers."""
+        given = self._given()
+        if not self.is_linear or all(isinstance(v, (int, float)) for v in given.values()):
+            return self
+        return Material(**{k: self.value_at(k, 0.0) for k in given})
+
     def _given(self) -> dict:
         keys = ("conductivity", "heat_capacity") + (MOISTURE_KEYS if self.has_moisture else ())
         return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}

@@ -180,6 +180,10 @@ class ThermalMaterial(WithAlternatives):
         """Whether it gives conductivity and heat capacity, not a thermal diffusivity alone."""
         return self.heat_capacity is not None
 
+    def as_numbers(self):
+        """Itself: every property of a heat-only material given as numbers is one."""
+        return self
+
     def value_at(self, key: str, water_content: float | None = None, rise: float = 0.0) -> float:
         """The property ``key`` at a state: a number here, whatever the state (a material
         whose properties are laws evaluates them, ``materials.Material``)."""
@@ -220,7 +224,7 @@ class ThermalMaterial(WithAlternatives):
         return data
 
 
-def _scaled(load: object, factor: float) -> object | None:
+def scaled_load(load: object, factor: float) -> object | None:
     """A strength or power (a number, or {schedule, period}) times ``factor``; None when
     it is not one (its own field then says why)."""
     if _is_number(load) or load == 0:
@@ -261,11 +265,11 @@ def power_and_strength(source: object, material: object, area: float | None) -> 
         return source
     per_strength = capacity * area  # W/m per K/s
     if power is None:
-        derived = None if strength is None else _scaled(strength, per_strength)
+        derived = None if strength is None else scaled_load(strength, per_strength)
         if derived is None or _largest(derived) > POWER[1]:  # a power it cannot record
             return source
         return {**source, "power": derived}
-    derived, given = _scaled(power, 1.0 / per_strength), _scaled(strength, 1.0)
+    derived, given = scaled_load(power, 1.0 / per_strength), scaled_load(strength, 1.0)
     if derived is None or (strength is not None and given is None):
         return source
     if _largest(derived) > STRENGTH[1]:

@@ -31,6 +31,9 @@ BACKTRACKS = 12
 #: to this relative residual (docs/measurements.md: where the two cost about the same).
 DIRECT_LARGEST = 4_000
 KRYLOV_TOLERANCE = 1e-11
+#: A kept multigrid hierarchy is rebuilt once GMRES needs this many times the iterations it
+#: took on the hierarchy when new.
+REBUILD_AFTER = 2
 #: The smallest load fraction the steady state's continuation steps by before it gives up.
 SMALLEST_LOAD_STEP = 1.0 / 1024
 
@@ -92,6 +95,8 @@ class _Newton:
         self.iterations = 0  # GMRES iterations, all Newton steps
         self.newton_iterations = 0
         self.newton_failures = 0
+        self._cycles = None  # the kept multigrid hierarchy (_hierarchies)
+        self._fresh_iterations = 0
 
     def _solve_linear(self, matrix, rhs):
         """The Newton step's sparse solve: LU (COLAMD ordering) up to ``DIRECT_LARGEST``
@@ -102,31 +107,50 @@ class _Newton:
             return splu(matrix.tocsc(), permc_spec="COLAMD").solve(rhs)
         from scipy.sparse.linalg import gmres
 
-        counted = []
-        x, info = gmres(matrix, rhs, M=self._preconditioner(matrix), rtol=KRYLOV_TOLERANCE, atol=0.0,
-                        restart=80, maxiter=20, callback=counted.append, callback_type="pr_norm")
-        self.iterations += len(counted)
-        if info != 0:
-            x[:] = np.nan  # not converged: Newton takes this as a failed step
-        return x
+        matrix = matrix.tocsr()
+        fresh = self._cycles is None
+        while True:
+            if self._cycles is None:
+                self._cycles = self._hierarchies(matrix)
+            counted = []
+            # On a kept hierarchy GMRES is given the iterations it may take before a new one pays.
+            most = (80, 20) if fresh else (max(10, REBUILD_AFTER * self._fresh_iterations), 1)
+            x, info = gmres(matrix, rhs, M=self._preconditioner(matrix, self._cycles), rtol=KRYLOV_TOLERANCE,
+                            atol=0.0, restart=most[0], maxiter=most[1], callback=counted.append,
+                            callback_type="pr_norm")
+            self.iterations += len(counted)
+            if fresh:
+                self._fresh_iterations = len(counted)
+            if info == 0:
+                return x
+            if fresh:
+                x[:] = np.nan  # not converged even on a fresh hierarchy: Newton takes this as a failed step
+                return x
+            self._cycles, fresh = None, True  # the state has moved on from the hierarchy: rebuild it
 
-    def _preconditioner(self, matrix):
+    def _hierarchies(self, matrix):
         """Classical multigrid on each diagonal block (its symmetric part: the volume-weighted
-        frozen Laplacian is symmetric, the slopes' terms a small nonsymmetric rest), applied
-        in block lower-triangular order: theta's block, then w's with theta's coupling."""
+        frozen Laplacian is symmetric, the slopes' terms a small nonsymmetric rest).  Its set-up
+        costs several GMRES solves, and the coefficients move little from one Newton step or
+        time step to the next, so it is kept while it serves (``_solve_linear``)."""
         import pyamg
-        from scipy.sparse.linalg import LinearOperator as Linear
 
         n = self.physics.size
-        matrix = matrix.tocsr()
         blocks = [matrix[:n, :n]] + ([matrix[n:, n:]] if matrix.shape[0] > n else [])
         cycles = []
         for b in blocks:
             sym = (0.5 * (b + b.T)).tocsr()
             sign = -1.0 if sym.diagonal().mean() < 0 else 1.0
-            hierarchy = pyamg.ruge_stuben_solver(sign * sym)
-            cycles.append((sign, hierarchy))
-        coupling = matrix[n:, :n] if len(blocks) > 1 else None
+            cycles.append((sign, pyamg.ruge_stuben_solver(sign * sym)))
+        return cycles
+
+    def _preconditioner(self, matrix, cycles):
+        """One V-cycle per field, in block lower-triangular order: theta's block, then w's
+        with theta's coupling (the current matrix's)."""
+        from scipy.sparse.linalg import LinearOperator as Linear
+
+        n = self.physics.size
+        coupling = matrix[n:, :n] if len(cycles) > 1 else None
 
         def apply(r):
             out = np.empty_like(r)

@@ -10,7 +10,7 @@ semi-discrete system, term for term (the test of these loops).
 
 What an integrator asks: the rate f(u) at a state, the explicit stability bound at that state
 (Gershgorin's, on each block's rows: it moves with the coefficients), and the Jacobian of the
-rate (every coefficient's slope included), assembled on the operator's pattern for Newton.
+rate (every coefficient's slope included), assembled on the terms' pattern for Newton.
 The source is a power density, q = s C0 with s the scene's source in K/s at the initial state
 and C0 the initial heat capacity: a source heats by its power whatever its soil's water does.
 """
@@ -93,7 +93,14 @@ class NonlinearPhysics:
         partner = np.where((particle < n) | mirrors, np.where(read >= 0, read, 0), particle).astype(np.int64)
         row_start = np.zeros(n + 1, dtype=np.int64)
         row_start[1:] = np.cumsum(np.bincount(row, minlength=n))
-        pattern = self.operator.matrix().tocsr()
+        # The Jacobian's pattern, from the terms themselves: the operator's assembled matrix
+        # drops a pair whose weights cancel at constant coefficients (the annular rings have
+        # such pairs), and with coefficients that vary that pair no longer cancels.
+        inside = read >= 0
+        pattern = sp.csr_matrix((np.ones(int(inside.sum()) + n), (np.concatenate([row[inside], np.arange(n)]),
+                                                                  np.concatenate([read[inside], np.arange(n)]))),
+                                shape=(n, n))
+        pattern.sum_duplicates()
         pattern.sort_indices()
         diagonal = _positions(pattern, np.arange(n), np.arange(n))
         entry = np.where(read >= 0, _positions(pattern, row, np.where(read >= 0, read, row)), diagonal[row])
@@ -241,5 +248,5 @@ def _positions(pattern: sp.csr_matrix, rows: np.ndarray, cols: np.ndarray) -> np
     out = np.searchsorted(flat, keys)
     if np.any(out >= len(flat)) or np.any(flat[np.minimum(out, len(flat) - 1)] != keys) or np.any(
             (out < starts) | (out >= ends)):
-        raise AssertionError("a term of the operator lies outside its matrix's pattern")
+        raise AssertionError("a term of the operator lies outside the Jacobian's pattern")
     return out

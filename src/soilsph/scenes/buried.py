@@ -298,7 +298,7 @@ class Buried(Scene):
             theta, w = self._nonlinear_steady(x, y)
             return theta[None], None if w is None else w[None]
         images, rectangle, sources = self._exact()
-        m = self.material
+        m = self.material.as_numbers()
         times = np.asarray(times, dtype=float)
         shape = np.broadcast(np.asarray(x), np.asarray(y)).shape
         theta = np.empty((times.size, *shape))
@@ -472,7 +472,7 @@ class Buried(Scene):
         profiles (four spline coefficients on each of the 1,300 pieces)."""
         from ..coupling import EQUAL_DIFFUSIVITIES
 
-        d, m, outputs = self.domain, self.material, self.time.times
+        d, m, outputs = self.domain, self.material.as_numbers(), self.time.times
         area = 2.0 * d.half_width * d.depth
         particles = area / self.particles.spacing ** 2
         points = particles + len(self.sources) * DISK_RULE[0] * DISK_RULE[1]

@@ -72,7 +72,7 @@ class Cylinder(OneSource, Scene):
         the unbounded-plane solution until heat reaches the edge."""
         from .. import exact  # here, not above: it loads scipy, which validating a scenario does not need
 
-        m, src = self.material, self.source
+        m, src = self.material.as_numbers(), self.source
         theta = exact.finite_cylinder_temperature_rise(r, t, diffusivity=m.thermal_diffusivity, radius=src.radius,
                                                        strength=src.strength, boundary_radius=boundary_radius)
         if not self.has_moisture:
@@ -125,7 +125,7 @@ class Cylinder(OneSource, Scene):
         edges = [e for e in self._ring_radii(boundary_radius) if e > src.radius and e < boundary_radius]
         radii = np.array([src.radius, *edges, boundary_radius])
         middle = np.concatenate([[0.5 * src.radius], 0.5 * (radii[:-1] + radii[1:])])
-        materials = [self.material_list()[k] for k in self.material_index(middle, np.zeros_like(middle))]
+        materials = [self.material_list()[k].as_numbers() for k in self.material_index(middle, np.zeros_like(middle))]
         capacity = materials[0].heat_capacity if materials[0].has_capacity else 1.0
         power = src.strength * capacity * math.pi * src.radius**2
         k = [m.conductivity if m.has_capacity else m.thermal_diffusivity for m in materials]
@@ -170,7 +170,7 @@ class Cylinder(OneSource, Scene):
         once its modules are loaded; held, the fields and their copies and one block of mode
         values."""
         n, _, spacing = self.particle_counts(0.0)
-        p, m = self.particles, self.material
+        p, m = self.particles, self.material.as_numbers()
         if not np.isfinite(self.time.span):  # the steady state: piecewise logarithms
             return ExactWork({"modules": 1.0, "closed_form": 2.0 * n}, held=4.0 * n)
         radii = self.domain.radius / spacing if p.arrangement == "annular" else n / _PER_RADIUS[p.arrangement]

@@ -65,7 +65,7 @@ class Rod(OneSource, Scene):
         ``boundary`` (m) on."""
         from .. import exact  # here, not above: it loads scipy, which validating a scenario does not need
 
-        m, src = self.material, self.source
+        m, src = self.material.as_numbers(), self.source
         if np.isinf(t):
             return exact.rod_steady_temperature_rise(x, diffusivity=m.thermal_diffusivity, half_width=src.half_width,
                                                      strength=src.strength, boundary=boundary)

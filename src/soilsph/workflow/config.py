@@ -35,6 +35,9 @@ class PipelineConfig(_Model):
     rod_scene: str = "rod"
     cylinder_scene: str = "cylinder"
     buried_scene: str | None = Field("buried", description="the buried scene's maps and source temperatures; null: none")
+    drying_scene: str | None = Field(None, description="a cylinder in soil that dries: its maps; null: none")
+    drying_linear_scene: str | None = Field(None, description="drying_scene's soil with its properties held: "
+                                                              "the source temperatures side by side")
     arrangement_figures: ArrangementFigures = ArrangementFigures()
     atlas: str = Field("small", description="which entry of sweep_sets the pipeline runs")
     sweep_sets: dict[str, dict[str, Sweep]] = Field(default_factory=dict)
@@ -75,7 +78,7 @@ def validate_config(data: dict, root: str | Path = ".") -> PipelineConfig:
         raise ScenarioError(f"config: {where}: {first['msg'].removeprefix('Value error, ')}") from None
     cfg._root = Path(root)
     named = set(cfg.scenes) | {cfg.rod_scene, cfg.cylinder_scene, cfg.arrangement_figures.base}
-    named |= {cfg.buried_scene} - {None}
+    named |= {cfg.buried_scene, cfg.drying_scene, cfg.drying_linear_scene} - {None}
     named |= {s.base for each in cfg.sweep_sets.values() for s in each.values()}
     cfg.sweeps  # noqa: B018  (checks the selected set exists)
     for scene in named:

@@ -208,8 +208,18 @@ def _caption(sc, ds):
             f"{ds.attrs['integrator']}")
 
 
-def _profiles(run_nc, output, name, number) -> None:
+def _with_exact(run_nc, number):
+    """The run and its scenario, refused in one line where it has no exact solution to draw."""
     ds, sc = _open(run_nc)
+    if "temperature_exact" not in ds:
+        raise InputError(f"figure fig{number:02d}: {run_nc} has no exact solution (ground whose properties follow "
+                         "its state, or a run without one), which this figure draws; drying_maps and "
+                         "drying_sources draw a drying cylinder")
+    return ds, sc
+
+
+def _profiles(run_nc, output, name, number) -> None:
+    ds, sc = _with_exact(run_nc, number)
     label, which, err_name, what = _FIELD[name]
     radius = sc.source.radius
     centre, values = radial_means(ds, name)
@@ -239,7 +249,7 @@ HISTORY_RADII = (0.5, 1.0, 1.5, 2.0, 4.0, 6.0)  # r / R
 
 
 def _histories(run_nc, output, name, number) -> None:
-    ds, sc = _open(run_nc)
+    ds, sc = _with_exact(run_nc, number)
     label, which, _, what = _FIELD[name]
     radius = sc.source.radius
     # SPH and the exact solution at the particles go through the same ring means and
@@ -428,7 +438,7 @@ def response(gathered_nc, output) -> None:
         ax.set_title(f"{sc.scene} sweep {ds.attrs['title'].split()[-1]}: the hottest of {len(sc.sources)} sources, "
                      f"{when}", fontsize=9)
         if others:
-            _legend_right(ax, fontsize=7)
+            _legend_right(ax, fontsize=7, title=", ".join(others), title_fontsize=7)
         _save(fig, output)
 
 
@@ -602,6 +612,109 @@ def buried_sources(run_nc, output) -> None:
         _save(fig, output)
 
 
+# -- soil that dries ---------------------------------------------------------------------------
+
+
+def _dry_zone_limit(sc) -> float:
+    """The water content below which the figures call the soil dry: half the initial."""
+    return 0.5 * sc.initial.moisture
+
+
+def _conductivity(sc, ds, k) -> np.ndarray:
+    """Each particle's conductivity at output ``k``, W/(m K), from its material's law."""
+    rise = ds.temperature.values[k] - sc.initial.temperature
+    w = ds.moisture.values[k]
+    which = ds.material.values if "material" in ds else np.zeros(w.shape, dtype=int)
+    out = np.empty_like(w)
+    for m, material in enumerate(sc.material_list()):
+        curve, here = material.curves()["conductivity"], which == m
+        out[here] = curve(rise[here] if curve.variable == "temperature_rise" else w[here])
+    return out
+
+
+def drying_maps(run_nc, output) -> None:
+    """Water content and conductivity over the soil at up to three output times, the dry
+    zone (water content below half the initial) outlined, and the source's edge."""
+    ds, sc = _open(run_nc)
+    if "moisture" not in ds:
+        raise InputError(f"figure drying_maps: {run_nc} is a run of heat alone; this figure maps the water content")
+    x, y = ds.x.values, ds.y.values
+    near = ds.r.values <= 6 * sc.source.radius
+    picks = _pick_times(ds.time.values, most=3)
+    dry = _dry_zone_limit(sc)
+    fields = [("volumetric water content (–)", "BrBG", lambda k: ds.moisture.values[k]),
+              ("conductivity (W/(m·K))", "viridis", lambda k: _conductivity(sc, ds, k))]
+    with matplotlib.style.context(STYLE):
+        fig = Figure(figsize=(3.3 * len(picks) + 1.4, 6.6), layout="constrained")
+        axes = fig.subplots(2, len(picks), squeeze=False, sharex=True, sharey=True)
+        for row, (label, cmap, values_at) in zip(axes, fields):
+            values = np.array([values_at(k)[near] for k in picks])
+            levels = matplotlib.ticker.MaxNLocator(20).tick_values(values.min(), values.max())
+            for ax, k, v in zip(row, picks, values):
+                filled = ax.tricontourf(x[near], y[near], v, levels=levels, cmap=cmap)
+                w = ds.moisture.values[k][near]
+                if w.min() < dry < w.max():
+                    ax.tricontour(x[near], y[near], w, levels=[dry], colors="red", linewidths=1.0)
+                ax.add_patch(Circle((0.0, 0.0), sc.source.radius, fill=False, color="white", linewidth=0.8,
+                                    linestyle="--"))
+                ax.set_aspect("equal")
+                ax.set_title(f"t = {format_time(float(ds.time.values[k]))}", fontsize=9)
+            fig.colorbar(filled, ax=list(row), label=label, shrink=0.9)
+            row[0].set_ylabel("y (m)")
+        for ax in axes[-1]:
+            ax.set_xlabel("x (m)")
+        fig.suptitle(f"Soil that dries around the source: red, the dry zone's edge (water content {dry:g}, half the "
+                     f"initial {sc.initial.moisture:g}); white dashed, the source (R = {sc.source.radius:g} m); "
+                     f"spacing {ds.attrs['spacing_used']:g} m, {ds.attrs['integrator']}", fontsize=9)
+        _save(fig, output)
+
+
+def _source_mean(ds, name) -> np.ndarray:
+    """The mean of ``name`` over the source, weighted by each particle's share of it, per time."""
+    weight = ds.volume.values * ds.source_fraction.values
+    return ds[name].values @ weight / weight.sum()
+
+
+def _dry_radius(ds, sc) -> np.ndarray:
+    """The dry zone's outer radius (the farthest particle below half the initial water), m, per time."""
+    below = ds.moisture.values < _dry_zone_limit(sc)
+    return np.where(below.any(axis=1), np.max(np.where(below, ds.r.values, 0.0), axis=1), 0.0)
+
+
+def drying_sources(drying_nc, linear_nc, output) -> None:
+    """The source's mean temperature against time in soil that dries and in the linear
+    model's soil (the same soil's properties at its initial state, held), side by side with
+    the dry zone's radius and the lowest water content."""
+    runs = [("soil that dries", *_open(drying_nc)), ("linear model", *_open(linear_nc))]
+    for label, ds, _ in runs:
+        if "moisture" not in ds:
+            raise InputError(f"figure drying_sources: the {label}'s run is of heat alone; this figure compares water")
+    seconds, _, unit_name = time_unit(runs[0][1].time.values)
+    with matplotlib.style.context(STYLE):
+        fig = Figure(figsize=(12.5, 4.0), layout="constrained")
+        axes = fig.subplots(1, 3)
+        for (label, ds, sc), style in zip(runs, ("o-", "s--")):
+            t = ds.time.values / seconds
+            axes[0].plot(t, _source_mean(ds, "temperature"), style, mfc="none", label=label)
+            axes[1].plot(t, _dry_radius(ds, sc) / sc.source.radius, style, mfc="none", label=label)
+            axes[2].plot(t, ds.moisture.values.min(axis=1), style, mfc="none", label=label)
+        axes[2].axhline(0.0, color="0.5", linewidth=0.8, linestyle=":")
+        _shade_inadmissible(axes[2])
+        for ax in axes:
+            ax.set_xscale("log")
+            ax.set_xlabel(f"time ({unit_name})")
+        axes[0].set_ylabel("mean temperature over the source (°C)")
+        axes[1].set_ylabel("dry zone's radius / R")
+        axes[2].set_ylabel("lowest volumetric water content (–)")
+        _legend_right(axes[2])
+        sc = runs[0][2]
+        fig.suptitle(f"The source in soil that dries and in the linear model, time since the source was switched "
+                     f"on; the dry zone: water content below half the initial ({_dry_zone_limit(sc):g}). "
+                     f"R = {sc.source.radius:g} m, φ = {sc.source.strength:g} K/s at the initial state, spacing "
+                     f"{runs[0][1].attrs['spacing_used']:g} m", fontsize=9)
+        _save(fig, output)
+
+
 @dataclass(frozen=True)
 class Drawing:
     """A figure: what draws it, and what it reads: a ``run`` result, a ``particles`` file
@@ -627,6 +740,8 @@ FIGURES = {
     "error_profiles": Drawing(error_profiles, "run", ("cylinder",)),
     "buried_maps": Drawing(buried_maps, "run", ("buried",)),
     "buried_sources": Drawing(buried_sources, "run", ("buried",)),
+    "drying_maps": Drawing(drying_maps, "run", ("cylinder",)),
+    "drying_sources": Drawing(drying_sources, "run", ("cylinder",)),
 }
 
 

@@ -21,6 +21,7 @@ from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, StrictFloat
                       ValidationError, field_validator)
 
 from ..labels import format_count, format_time
+from ..parameters import scaled_load
 from ..scenario import Scenario, ScenarioError, load_scenario, parse_scenario, read_yaml, scenario_from_json, \
     yaml12_number
 from ..variables import ATTRIBUTES, ERRORS, global_attrs
@@ -39,6 +40,7 @@ PARAMETERS = {
     "operator": "particles.operator",
     "integrator": "time.integrator",
     "step": "time.step",
+    "load": None,  # a factor on every source's strength and power, its schedule's shape kept
 }
 #: A scenario field by its dotted path, list entries by number: ``materials.backfill.conductivity``,
 #: ``sources.0.depth``.
@@ -155,7 +157,11 @@ def make_point(name: str, sweep: Sweep, scene_path, values: dict) -> SweepPoint:
     base = load_scenario(scene_path)
     data = copy.deepcopy(read_yaml(scene_path))
     settings = list(sweep.fixed.items())
+    load = 1.0
     for parameter, value in values.items():
+        if parameter == "load":
+            load = value
+            continue
         if parameter == "spacing_ratio":
             value = base.source_width / float(value)
         if parameter == "step" and value == "auto":
@@ -164,10 +170,25 @@ def make_point(name: str, sweep: Sweep, scene_path, values: dict) -> SweepPoint:
     try:
         for field, value in settings:
             _set(data, field, value)
+        if load != 1.0:
+            _scale_sources(data, load)
         scenario = parse_scenario(data)
     except ScenarioError as err:
         raise ScenarioError(f"{scene_path} at {point_name(values)}: {err}") from None
     return SweepPoint(sweep=name, values=values, scenario=scenario)
+
+
+def _scale_sources(data: dict, factor) -> None:
+    """Every source's strength and power (as given: numbers or schedules) times ``factor``."""
+    if not isinstance(factor, (int, float)) or isinstance(factor, bool) or not factor > 0:
+        raise ScenarioError(f"load: a factor on every source's strength must be a positive number (got {factor!r})")
+    blocks = data.get("sources") if isinstance(data.get("sources"), list) else [data.get("source")]
+    for block in blocks:
+        for key in ("strength", "power"):
+            if isinstance(block, dict) and block.get(key) is not None:
+                scaled = scaled_load(block[key], float(factor))
+                if scaled is not None:  # one that is not a load: its own field says why, on parsing
+                    block[key] = scaled
 
 
 def _set(data: dict, field: str, value) -> None:
@@ -277,7 +298,9 @@ def gather(name: str, sweep: Sweep, points: list[SweepPoint], results) -> xr.Dat
         data[var] = np.full(shape, np.nan)
     for point, path, where in zip(points, results, at):
         ds = read(path)
-        if "scenario" not in ds.attrs or scenario_from_json(ds.attrs["scenario"]) != point.scenario:
+        # By the fields: a run keeps its exact solution's cache on its scenario (a private attribute).
+        if "scenario" not in ds.attrs or scenario_from_json(ds.attrs["scenario"]).model_dump() != \
+                point.scenario.model_dump():
             raise ScenarioError(f"{path}: not the run of the point {point.name!r} (its scenario differs)")
         for var in errors:
             data[var][where] = ds[var].values
