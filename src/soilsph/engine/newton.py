@@ -91,6 +91,9 @@ class NonlinearRKL2(RKL2):
 class _Newton:
     """Newton on G(u) = 0 with the physics' Jacobian, and its counts."""
 
+    #: Whether a multigrid hierarchy is kept from one linear solve to the next (_solve_linear).
+    keeps_hierarchy = True
+
     def _init_counts(self):
         self.iterations = 0  # GMRES iterations, all Newton steps
         self.newton_iterations = 0
@@ -108,6 +111,8 @@ class _Newton:
         from scipy.sparse.linalg import gmres
 
         matrix = matrix.tocsr()
+        if not self.keeps_hierarchy:
+            self._cycles = None
         fresh = self._cycles is None
         while True:
             if self._cycles is None:
@@ -313,6 +318,9 @@ class NonlinearSteady(Integrator, _Newton):
     continuation in the load from the linear solution."""
 
     name = "steady"
+    # Its Newton steps move the coefficients far (there is no mass term to anchor the
+    # matrix): a kept hierarchy costs more GMRES iterations than its set-up saves.
+    keeps_hierarchy = False
 
     def __init__(self, physics, step):
         self._init_counts()
