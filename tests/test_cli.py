@@ -409,6 +409,28 @@ def test_refusals_come_before_numba_xarray_or_any_allocation(argv, tmp_path, sma
     assert not (tmp_path / "x.nc").exists()
 
 
+START_UP = """
+import sys
+from soilsph.cli import main
+try:
+    status = main(sys.argv[1:])
+except SystemExit as done:  # argparse's --version
+    status = done.code
+print(status, *[m for m in ("numba", "scipy", "scipy.stats", "xarray", "pandas", "netCDF4", "matplotlib", "pyamg")
+                if m in sys.modules])
+"""
+
+
+@pytest.mark.parametrize("argv, loaded", [
+    (["--version"], []),
+    # validating builds the operator (numba, scipy.sparse), and makes no Dataset, no figure
+    (["validate", str(ROOT / "config" / "scenes" / "cylinder.yaml")], ["numba", "scipy"]),
+])
+def test_a_command_imports_only_what_it_uses(argv, loaded):
+    proc = subprocess.run([sys.executable, "-c", START_UP, *argv], capture_output=True, text=True)
+    assert proc.stdout.split()[-1 - len(loaded):] == ["0", *loaded], proc.stdout + proc.stderr
+
+
 def test_a_run_too_large_says_what_it_needs_and_allow_large_lets_it_go(small_rod, tmp_path, capsys, monkeypatch):
     from soilsph import budget
 

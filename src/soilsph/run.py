@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import time as _time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
-from . import results, threads
+from . import threads
 from .engine.geometry import Particles
 from .engine.integrators import Integrator, State
 from .engine import schemes
@@ -19,6 +19,9 @@ from .engine.operator import LinearOperator, build
 from .engine.physics import Forcing, Physics, spread
 from .errors import StabilityError, StepRefused
 from .scenes import Scene
+
+if TYPE_CHECKING:  # xarray only where a Dataset is made: validating a scenario builds none
+    import xarray as xr
 
 
 def build_physics(scenario: Scene, particles: Particles, op: LinearOperator) -> Physics:
@@ -202,4 +205,6 @@ def _simulate(scenario: Scene, progress: bool, engine: Engine, exact: bool = Tru
                linear_solves=int(integrator.linear_solves), neighbour_entries=int(engine.operator.nnz),
                threads=int(engine.threads), setup_wall_time=float(engine.setup_wall_time),
                solve_wall_time=float(solve), **integrator.record())
+    from . import results
+
     return results.dataset(scenario, engine.particles, theta_out, w_out, run, exact=exact, progress=progress)
