@@ -29,6 +29,7 @@ MATERIAL = {"conductivity": {"johansen": {"porosity": 0.43, "quartz": 0.9, "soil
 # 30 days, at 5e-5 within 15.
 STRENGTH = 3.0e-5
 SPACING = R / 10
+ARRANGEMENT = "rectangular"  # the best method for the cylinder (README); its source rule is the volume fraction
 DOMAIN = 3.0
 #: Cylinder.boundary_radius: the held layer's first particles half a spacing outside the domain.
 EDGE = DOMAIN + 0.5 * SPACING
@@ -124,14 +125,14 @@ def test_the_sand_dries_where_every_law_is_smooth(references):
 
 @pytest.fixture(scope="module")
 def errors(references):
-    """soilsph's cylinder at R/10 (annular, corrected operator; rkl2 at an hour's step,
-    whose error lies four digits below the spacing's: at half the step the errors agree to
-    3 digits), theta and w - w0 over r <= 4R, relative L2 against the finest reference
-    interpolated to the particles' radii: {(field, t): error}."""
+    """soilsph's cylinder at R/10 by the best method (rectangular, volume fraction, corrected;
+    rkl2 at an hour's step, whose error lies four digits below the spacing's: at half the step
+    the errors agree to 3 digits), theta and w - w0 over r <= 4R, relative L2 against the finest
+    reference interpolated to the particles' radii: {(field, t): error}."""
     sc = parse_scenario({
         "scene": "cylinder", "material": MATERIAL, "initial": {"temperature": T0, "moisture": W0},
         "source": {"radius": R, "strength": STRENGTH}, "domain": {"radius": DOMAIN},
-        "particles": {"arrangement": "annular", "spacing": SPACING, "kernel": "gaussian", "smoothing_ratio": 1.0,
+        "particles": {"arrangement": ARRANGEMENT, "spacing": SPACING, "kernel": "gaussian", "smoothing_ratio": 1.0,
                       "operator": "corrected"},
         "time": {"end": DAYS[-1], "outputs": DAYS, "integrator": "rkl2", "step": 3600.0}})
     assert not sc.is_linear and sc.boundary_radius(SPACING) == EDGE
@@ -150,15 +151,13 @@ def errors(references):
 
 
 def test_soilsph_heats_the_drying_sand_as_the_reference(errors):
-    """theta within the issue's 3e-3 at R/10.  Measured: 2.9e-3 (5 days), 1.9e-3 (30 days);
-    at R/5 1.0e-2, 5.6e-3, at R/20 1.1e-3, 9.9e-4."""
+    """theta within the issue's 3e-3 at R/10.  Measured: 9.6e-4 (5 days), 7.5e-4 (30 days),
+    order 1.6-2.0 from R/5 to R/20; on the annular arrangement 2.9e-3, 1.9e-3."""
     assert all(errors["theta", t] < 3e-3 for t in DAYS), errors
 
 
-def test_soilsph_dries_the_sand_near_the_reference(errors):
-    """w - w0 within 6e-3 at R/10: the issue's 3e-3 is not met.  Measured: 5.0e-3 (5 days),
-    5.1e-3 (30 days), falling at order 1.9 then 1.5 (R/5 1.8e-2, 1.9e-2; R/20 1.7e-3,
-    1.9e-3), the same at half the step.  The spacing's own error on linear ground of the
-    initial state's properties, against its exact solution, is already 4.4e-3 (5 days) and
-    1.9e-3 (30 days) at R/10: the target lies below what R/10 gives even without drying."""
-    assert all(errors["w", t] < 6e-3 for t in DAYS), errors
+def test_soilsph_dries_the_sand_as_the_reference(errors):
+    """w - w0 within the issue's 3e-3 at R/10.  Measured: 1.74e-3 (5 days), 2.65e-3 (30
+    days), order 1.9-2.0 from R/5 to R/20; on the annular arrangement 4.9e-3 and 5.0e-3,
+    where linear ground's own w error at R/10 is already 4.4e-3 (5 days)."""
+    assert all(errors["w", t] < 3e-3 for t in DAYS), errors

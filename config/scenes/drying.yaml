@@ -3,7 +3,7 @@
 # water content.  At its initial state this sand is the paper's soil (k/C = 9.1e-7 against
 # 1e-6 m^2/s, D_w = 1.44e-6 against 1.5e-6, D_T the paper's 1e-8); drying_linear.yaml is it
 # with those properties held.  The source is a quarter of the paper's: at the paper's own
-# load the drying sand runs past 200 K (the model has no boiling).
+# load the drying sand runs far past 100 degC, which the model (no boiling) cannot describe.
 scene: cylinder
 material:
   # Johansen (1975), coarse: k_dry = 0.22 (dry density 2700 (1 - n)), k_sat = 2.33 W/(m K).
@@ -26,10 +26,12 @@ source:
 domain:
   radius: 5.0                           # m, held at the initial state beyond
 particles:
-  # R/5, 7,854 particles: tests/test_drying_cylinder.py measures this sand against radial
-  # finite volumes, 1e-2 (theta) and 2e-2 (w) at R/5, 3e-3 and 5e-3 at R/10, which takes
-  # eight times as long (docs/measurements.md).
-  arrangement: annular
+  # R/5 on the rectangular lattice, the cylinder's best arrangement: against radial finite
+  # volumes (tests/test_drying_cylinder.py, this sand at 3e-5 K/s, 5 and 30 days) 3.7e-3 and
+  # 2.2e-3 (theta), 6.7e-3 and 9.5e-3 (w) at R/5; 9.6e-4, 7.5e-4, 1.7e-3, 2.7e-3 at R/10,
+  # which takes four times as long; here the source's mean within 0.5 K of theirs over 300
+  # days (docs/measurements.md).
+  arrangement: rectangular
   spacing: 0.1
   kernel: gaussian
   smoothing_ratio: 1.0

@@ -18,7 +18,7 @@ domain:
   radius: 5.0                           # m, held at the initial state beyond
 particles:
   # drying.yaml's particles, so that the two compare particle by particle.
-  arrangement: annular
+  arrangement: rectangular
   spacing: 0.1
   kernel: gaussian
   smoothing_ratio: 1.0

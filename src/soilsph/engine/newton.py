@@ -172,13 +172,10 @@ class _Newton:
         """u with G(u) = 0 from ``u``, G and dG/du from ``residual_and_jacobian(u)``; returns
         (u, converged, relative update).  Each step is backtracked (halved, up to
         ``BACKTRACKS`` times) until it lowers the residual, each of the ``parts`` fields' share
-        measured against its own size at the start: a full Newton step can overshoot where
-        a law turns sharply (a two-zone step), and the halved one still descends."""
+        measured against its size (``_sizes``): a full Newton step can overshoot where a law
+        turns sharply (a two-zone step), and the halved one still descends."""
         g, jac = residual_and_jacobian(u)  # jac: a callable, assembled only where a step is taken
-        # Each field's residual against its size at the start, or against its unknowns' size
-        # where it starts at zero (a stage from rest has no moisture residual yet).
-        size = [max(float(np.linalg.norm(p)), 1e-12 * (1.0 + float(np.linalg.norm(x))))
-                for p, x in zip(np.split(g, parts), np.split(u, parts))]
+        size = None
 
         def merit(v):
             return sum(np.float64(np.linalg.norm(p) / s) ** 2 for p, s in zip(np.split(v, parts), size))
@@ -187,10 +184,13 @@ class _Newton:
         for _ in range(NEWTON_MOST):
             if not np.all(np.isfinite(g)):
                 return u, False, np.inf
-            delta = self._solve_linear(jac(), -g)
+            matrix = jac()
+            delta = self._solve_linear(matrix, -g)
             self.newton_iterations += 1
             if not np.all(np.isfinite(delta)):
                 return u, False, np.inf
+            if size is None:
+                size = _sizes(matrix, g, delta, parts)
             now, alpha = merit(g), 1.0
             for _ in range(BACKTRACKS):
                 g_new, jac_new = residual_and_jacobian(u + alpha * delta)
@@ -207,6 +207,23 @@ class _Newton:
             if change < NEWTON_TOLERANCE:
                 return u, True, change
         return u, False, change
+
+
+def _sizes(matrix, g, delta, parts):
+    """Each field's residual size, for the merit: the larger of its residual at the start
+    and of its balance's own terms in the first Newton step (its rows of the Jacobian times
+    its share of the step).  A field balanced at the start (the water of a stage from rest,
+    or of a converged load step when only the heat's load grows) has a residual of zero, and
+    measured against that every step that moves it would be refused; its own terms are what
+    the coupling makes of it."""
+    n = g.size // parts
+    sizes = []
+    for k in range(parts):
+        own = np.zeros_like(delta)
+        own[k * n:(k + 1) * n] = delta[k * n:(k + 1) * n]
+        terms = (matrix @ own)[k * n:(k + 1) * n]
+        sizes.append(max(float(np.linalg.norm(g[k * n:(k + 1) * n])), float(np.linalg.norm(terms)), 1e-300))
+    return sizes
 
 
 def _scale(physics, theta, w):

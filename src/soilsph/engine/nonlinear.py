@@ -4,9 +4,12 @@
 
 on the operator's terms, each coefficient a curve per material (``Curves``: piecewise
 linear in the water content or the rise, constant beyond its ends), the pair means those of
-``interface`` (harmonic for k and D_w, the series rule for D_T), so that heat and water are
-conserved pair by pair as in linear ground.  With constant curves it is linear ground's
-semi-discrete system, term for term (the test of these loops).
+``interface`` (harmonic for k and D_w, the series rule for D_T across materials), so that
+heat and water are conserved pair by pair as in linear ground.  Within one material D_T's
+mean is its harmonic one: the series rule lets a dry particle (D_T = 0) lose water through
+its wet neighbour's D_T, which dried the drying cylinder below its residual water content
+and ran it 5 K hotter than radial finite volumes at 300 days.  With constant curves it is
+linear ground's semi-discrete system, term for term (the test of these loops).
 
 What an integrator asks: the rate f(u) at a state, the explicit stability bound at that state
 (Gershgorin's, on each block's rows: it moves with the coefficients), and the Jacobian of the
@@ -104,7 +107,8 @@ class NonlinearPhysics:
         pattern.sort_indices()
         diagonal = _positions(pattern, np.arange(n), np.arange(n))
         entry = np.where(read >= 0, _positions(pattern, row, np.where(read >= 0, read, row)), diagonal[row])
-        self._terms = (row_start, read, sign.astype(float), partner, terms.weight[order].astype(float),
+        same = self.material[row] == self.material[partner]  # D_T's pair mean (loops.nonlinear._cross)
+        self._terms = (row_start, read, sign.astype(float), partner, terms.weight[order].astype(float), same,
                        diagonal, entry, pattern)
         # Coefficients beyond the domain, at the initial state (rise 0, water content w0).
         nb = self.particles.n_beyond
@@ -155,10 +159,10 @@ class NonlinearPhysics:
     def residual(self, theta, w, state: State, out_t, out_w, load: float = 1.0) -> None:
         """out_t = L(k) theta + load q, out_w = L(D_w) w + L_series theta: the balances, per
         unit volume (W/m^3; 1/s), that the rate divides by C and the steady state zeroes."""
-        row_start, read, sign, partner, weight = self._terms[:5]
+        row_start, read, sign, partner, weight, same = self._terms[:6]
         v = state.values
         empty = np.empty(0)
-        loops.rates(row_start, read, sign, partner, weight, theta, w if w is not None else empty,
+        loops.rates(row_start, read, sign, partner, weight, same, theta, w if w is not None else empty,
                     v["conductivity"], v.get("moisture_diffusivity", empty),
                     v.get("thermal_moisture_diffusivity", empty), out_t, out_w if out_w is not None else empty)
         out_t += load * self.power()
@@ -206,7 +210,7 @@ class NonlinearPhysics:
     def jacobian(self, theta, w, state: State) -> sp.csr_matrix:
         """d(residual)/du at this state: [[d_theta, d_w], ...] of (theta balance, w balance),
         with every coefficient's slope; heat alone: the theta block alone."""
-        row_start, read, sign, partner, weight, diagonal, entry, pattern = self._terms
+        row_start, read, sign, partner, weight, same, diagonal, entry, pattern = self._terms
         n = self.size
         v, s = state.values, state.slopes
         moist = self.has_moisture
@@ -215,7 +219,7 @@ class NonlinearPhysics:
         empty_b = np.empty(0, dtype=np.bool_)
         rise = self._rise
         zeros = np.zeros(pattern.nnz)
-        loops.jacobian(row_start, read, sign, partner, weight, diagonal, entry, n, theta,
+        loops.jacobian(row_start, read, sign, partner, weight, same, diagonal, entry, n, theta,
                        w if moist else empty, v["conductivity"], s["conductivity"],
                        v.get("moisture_diffusivity", empty), s.get("moisture_diffusivity", empty),
                        v.get("thermal_moisture_diffusivity", empty), s.get("thermal_moisture_diffusivity", empty),

@@ -5,7 +5,8 @@ its property curves, the weighted Laplacians with per-pair means of them, their 
 Terms are laid out by row (``row_start``): each reads domain particle ``read`` (-1: held,
 zero) with ``sign`` and ``weight`` V_j c_ij, and takes its partner's coefficients from entry
 ``partner`` of the coefficient arrays (a domain particle's own, or a fixed one beyond the
-domain, ``n + k``).  Pair means as ``interface.pair_mean`` and ``interface.coupling_mean``.
+domain, ``n + k``).  Pair means as ``interface.pair_mean`` and ``interface.coupling_mean``,
+but for D_T within one material (``_cross``).
 """
 
 from __future__ import annotations
@@ -57,9 +58,21 @@ def evaluate(material, start, nodes, values, by_rise, w0, theta, w, out, slope):
             slope[i] = s
 
 
+@nb.njit(cache=True, inline="always")
+def _cross(same, k_a, dw_a, dt_a, k_b, dw_b, dt_b):
+    """D_T's pair mean: within one material the harmonic mean of D_T, which passes nothing
+    where either end is dry (D_T = 0), as the liquid that is not there cannot move; across
+    materials the series rule, consistent where D_T / D_w jumps.  The two agree where the
+    ends' coefficients are equal."""
+    if same:
+        return _harmonic(dt_a, dt_b)
+    return _series(k_a, dw_a, dt_a, k_b, dw_b, dt_b)
+
+
 @nb.njit(parallel=True, cache=True)
-def rates(row_start, read, sign, partner, weight, theta, w, k, dw, dt, out_t, out_w):
-    """out_t = L(k) theta; with w (nonempty), out_w = L(D_w) w + L_series theta."""
+def rates(row_start, read, sign, partner, weight, same, theta, w, k, dw, dt, out_t, out_w):
+    """out_t = L(k) theta; with w (nonempty), out_w = L(D_w) w + L_cross theta (``same[t]``:
+    term t's ends are of one material, ``_cross``)."""
     n = theta.size
     moist = w.size > 0
     for i in nb.prange(n):
@@ -72,7 +85,7 @@ def rates(row_start, read, sign, partner, weight, theta, w, k, dw, dt, out_t, ou
             if moist:
                 wj = sign[t] * w[j] if j >= 0 else 0.0
                 acc_w += weight[t] * (_harmonic(dw[i], dw[p]) * (wj - w[i])
-                                      + _series(k[i], dw[i], dt[i], k[p], dw[p], dt[p]) * (tj - theta[i]))
+                                      + _cross(same[t], k[i], dw[i], dt[i], k[p], dw[p], dt[p]) * (tj - theta[i]))
         out_t[i] = acc_t
         if moist:
             out_w[i] = acc_w
@@ -107,7 +120,7 @@ def _d_harmonic(a, b):
 
 
 @nb.njit(cache=True)
-def jacobian(row_start, read, sign, partner, weight, diagonal, entry, n, theta, w, k, dk, dw, ddw, dt, ddt,
+def jacobian(row_start, read, sign, partner, weight, same, diagonal, entry, n, theta, w, k, dk, dw, ddw, dt, ddt,
              k_rise, dw_rise, dt_rise, tt, tw, wt, ww):
     """The Jacobian of (L(k) theta, L(D_w) w + L_series theta) at this state, its four blocks'
     values on the operator's pattern (``entry[t]``: term t's column position, ``diagonal[i]``
@@ -143,7 +156,7 @@ def jacobian(row_start, read, sign, partner, weight, diagonal, entry, n, theta, 
             wj = s * w[j] if j >= 0 else 0.0
             d_w = wj - w[i]
             mm = _harmonic(dw[i], dw[p])
-            cc = _series(k[i], dw[i], dt[i], k[p], dw[p], dt[p])
+            cc = _cross(same[t], k[i], dw[i], dt[i], k[p], dw[p], dt[p])
             ww[d] -= g * mm
             wt[d] -= g * cc
             if j >= 0:
@@ -156,13 +169,16 @@ def jacobian(row_start, read, sign, partner, weight, diagonal, entry, n, theta, 
                     continue
                 pos = d if end == 0 else e
                 ka, da, ta, kb, db, tb = k[q], dw[q], dt[q], k[o], dw[o], dt[o]
-                h = _harmonic(da, db)
-                big_s = ta / (ka * da) + tb / (kb * db)
-                big_p = 1.0 / ka + 1.0 / kb
-                c_dw = (_d_harmonic(da, db) * big_s - h * ta / (ka * da * da)) / big_p
-                c_k = h / (big_p * ka * ka) * (big_s / big_p - ta / da)
-                c_t = h / (big_p * ka * da)
                 m_dw = _d_harmonic(da, db)
+                if same[t]:  # the harmonic mean of D_T alone
+                    c_dw, c_k, c_t = 0.0, 0.0, _d_harmonic(ta, tb)
+                else:  # the series rule's partial derivatives
+                    h = _harmonic(da, db)
+                    big_s = ta / (ka * da) + tb / (kb * db)
+                    big_p = 1.0 / ka + 1.0 / kb
+                    c_dw = (m_dw * big_s - h * ta / (ka * da * da)) / big_p
+                    c_k = h / (big_p * ka * ka) * (big_s / big_p - ta / da)
+                    c_t = h / (big_p * ka * da)
                 for which in range(3):
                     if which == 0:
                         val = g * (d_w * m_dw + d_t * c_dw) * ddw[q]
