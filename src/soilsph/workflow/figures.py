@@ -526,7 +526,7 @@ def buried_maps(run_nc, output) -> None:
             values = ds[name].values[picks]
             levels = matplotlib.ticker.MaxNLocator(20).tick_values(values.min(), values.max())
             for ax, k, v in zip(row, picks, values):
-                filled = ax.tricontourf(x, y, v, levels=levels, cmap=cmap)
+                filled = ax.tricontourf(x, y, v, levels=levels, cmap=cmap, extend="both")  # no blank at an end
                 if name == "moisture" and ds.moisture_inadmissible.values[k].any():
                     ax.tricontourf(x, y, ds.moisture_inadmissible.values[k].astype(float), levels=[0.5, 1.5],
                                    colors="none", hatches=["////"])
@@ -651,7 +651,8 @@ def drying_maps(run_nc, output) -> None:
             values = np.array([values_at(k)[near] for k in picks])
             levels = matplotlib.ticker.MaxNLocator(20).tick_values(values.min(), values.max())
             for ax, k, v in zip(row, picks, values):
-                filled = ax.tricontourf(x[near], y[near], v, levels=levels, cmap=cmap)
+                # extend: a value at the range's end by round-off is drawn, not left blank
+                filled = ax.tricontourf(x[near], y[near], v, levels=levels, cmap=cmap, extend="both")
                 w = ds.moisture.values[k][near]
                 if w.min() < dry < w.max():
                     ax.tricontour(x[near], y[near], w, levels=[dry], colors="red", linewidths=1.0)
