@@ -2,6 +2,7 @@
 
     python benchmarks/drying.py step [--size 1e6] [--rounds 6] [--steps 10]
     python benchmarks/drying.py steady [--spacings 0.0125 0.00625 0.003125]
+    python benchmarks/drying.py cylinder [--spacings 0.1 0.05 0.025] [--arrangements rectangular annular]
 
 ``step``: the explicit step of the shipped buried scene's lattice grown to ``--size``
 particles, heat and moisture, in uniform soil of numbers (the stencil path) and in the same
@@ -12,6 +13,10 @@ process; best and median million particle-steps per second of each, and their ra
 ``steady``: the nonlinear steady state of three cables in a 1 m x 1 m trench of the DRYING
 soil (tests/test_drying.py's ``trench``) at each spacing: Newton and GMRES iterations, the
 solve's wall time, and the errors against the Kirchhoff transform.
+
+``cylinder``: tests/test_drying_cylinder.py's case (the drying sand at 3e-5 K/s, 5 and 30
+days) at each spacing and arrangement against the radial finite-volume reference at R/80,
+its held edge at each spacing's boundary radius: theta and w - w0, relative L2 over r <= 4R.
 """
 
 from __future__ import annotations
@@ -94,6 +99,43 @@ def steady(args) -> int:
     return 0
 
 
+def cylinder(args) -> int:
+    import test_drying_cylinder as case
+    from finite_volumes import radial_nonlinear
+    from soilsph import parse_scenario, simulate
+
+    h, steps = case.LEVELS[-1]
+    print("| arrangement | spacing | particles | θ 5 d | w 5 d | θ 30 d | w 30 d | run |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for arrangement in args.arrangements:
+        for spacing in args.spacings:
+            r_fv, theta_fv, w_fv = radial_nonlinear(
+                source_radius=case.R, outer_radius=case.DOMAIN + 0.5 * spacing, spacing=h,
+                power_density=case._power_density(), initial_water=case.W0, times=case.DAYS, steps=steps,
+                **case._laws())
+            sc = parse_scenario({
+                "scene": "cylinder", "material": case.MATERIAL, "initial": {"temperature": case.T0, "moisture": case.W0},
+                "source": {"radius": case.R, "strength": case.STRENGTH}, "domain": {"radius": case.DOMAIN},
+                "particles": {"arrangement": arrangement, "spacing": spacing, "kernel": "gaussian",
+                              "smoothing_ratio": 1.0, "operator": "corrected"},
+                "time": {"end": case.DAYS[-1], "outputs": case.DAYS, "integrator": "rkl2", "step": 3600.0}})
+            start = time.perf_counter()
+            ds = simulate(sc, exact=False)
+            wall = time.perf_counter() - start
+            r = ds.r.values
+            near = r <= 4 * case.R
+            volume = ds.volume.values[near]
+            errors = []
+            for k, t in enumerate(case.DAYS):
+                errors.append(case._relative_l2((ds.temperature.values[k] - case.T0)[near],
+                                                np.interp(r[near], r_fv, theta_fv[t]), volume))
+                errors.append(case._relative_l2((ds.moisture.values[k] - case.W0)[near],
+                                                np.interp(r[near], r_fv, w_fv[t] - case.W0), volume))
+            print(f"| {arrangement} | R/{round(case.R / spacing)} | {ds.attrs['particles']:,} | "
+                  + " | ".join(f"{e:.2e}" for e in errors) + f" | {wall:.1f} s |", flush=True)
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python benchmarks/drying.py", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -105,6 +147,10 @@ def main(argv=None) -> int:
     p = sub.add_parser("steady")
     p.add_argument("--spacings", type=float, nargs="+", default=[0.0125, 0.00625, 0.003125])
     p.set_defaults(run=steady)
+    p = sub.add_parser("cylinder")
+    p.add_argument("--spacings", type=float, nargs="+", default=[0.1, 0.05, 0.025])
+    p.add_argument("--arrangements", nargs="+", default=["rectangular", "annular"])
+    p.set_defaults(run=cylinder)
     args = parser.parse_args(argv)
     return args.run(args)
 

@@ -370,3 +370,42 @@ def test_a_manufactured_steady_state_converges_at_second_order_with_strongly_var
             errors[name].append(float(np.sqrt(np.sum(volume * (numeric - exact) ** 2) / np.sum(volume * exact**2))))
     for name, e in errors.items():
         assert np.all(orders(e) >= 1.5) and e[-1] < 3e-3, (name, errors)
+
+
+@pytest.mark.parametrize("layered", [False, True])
+def test_a_dry_particle_loses_no_water_through_its_wet_neighbours_d_t(layered):
+    """A particle whose D_T is 0 (dry), its neighbours wet, a temperature gradient across it:
+    its water rate has no thermal part, within one material and across two (the series rule
+    would draw water out of it through the wet end's D_T)."""
+    changes = {}
+    if layered:  # the left half another material with the same laws but a different conductivity
+        other = dict(DRYING, conductivity={"water_content": [0.0, 0.35], "value": [0.5, 2.0]})
+        changes = {"materials": {"other": other}, "regions": [{"material": "other",
+                                                              "rectangle": {"x": [-0.5, 0.0], "depth": [0.0, 1.0]}}]}
+    ph = Engine.build(trench(0.05, DRYING, {"temperature": 15.0, "moisture": 0.2}, **changes)).physics
+    n = ph.size
+    pos = ph.particles.position[:n]
+    dry = int(np.argmin(np.abs(pos[:, 0] - 0.025) + np.abs(pos[:, 1] + 0.475)))  # beside x = 0 when layered
+    w = np.zeros(n)
+    w[dry] = -0.2  # absolute water content 0: D_T = 0 there
+    rates = []
+    for theta in (np.zeros(n), 40.0 * (pos[:, 0] + 0.5)):  # no gradient, then 40 K/m across it
+        f_t, f_w = np.empty(n), np.empty(n)
+        ph.rate(theta, w, f_t, f_w)
+        rates.append(f_w[dry])
+    assert rates[1] == rates[0]
+
+
+def test_the_linear_counterpart_holds_the_drying_sands_properties_at_its_start():
+    """drying_linear.yaml's numbers are drying.yaml's laws at the initial water content, and
+    the two files pose the same cylinder otherwise."""
+    from conftest import scene_dict
+
+    drying, linear = scene_dict("drying"), scene_dict("drying_linear")
+    sand = Material(**drying["material"])
+    w0 = drying["initial"]["moisture"]
+    for key, value in linear["material"].items():
+        assert value == pytest.approx(sand.value_at(key, w0), rel=1e-5), key
+    for block in ("initial", "source", "domain", "particles"):
+        assert drying[block] == linear[block], block
+    assert drying["time"]["outputs"] == linear["time"]["outputs"] and drying["time"]["end"] == linear["time"]["end"]

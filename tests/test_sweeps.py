@@ -109,9 +109,8 @@ def test_load_scales_every_source_its_schedule_kept(tmp_path):
     for given, scaled in zip(base.sources, point.scenario.sources):
         assert scaled.schedule.starts == given.schedule.starts and scaled.schedule.period == given.schedule.period
         assert scaled.schedule.strengths == pytest.approx([1.5 * q for q in given.schedule.strengths], rel=1e-15)
-    with pytest.raises(ScenarioError, match=r"at load~-1: load: a factor on every source's strength must be a "
-                                            r"positive number \(got -1\)"):
-        atlas.sweep_points("buried", Sweep(base="buried", vary={"load": [-1]}), scene)
+    with pytest.raises(ValueError, match=r"load: each value must be a positive number \(got \[-1\]\)"):
+        Sweep(base="buried", vary={"load": [-1]})
 
 
 def test_a_nonlinear_sweep_gathers_in_the_process_that_ran_it(tmp_path):

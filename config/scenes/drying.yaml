@@ -26,11 +26,9 @@ source:
 domain:
   radius: 5.0                           # m, held at the initial state beyond
 particles:
-  # R/5 on the rectangular lattice, the cylinder's best arrangement: against radial finite
-  # volumes (tests/test_drying_cylinder.py, this sand at 3e-5 K/s, 5 and 30 days) 3.7e-3 and
-  # 2.2e-3 (theta), 6.7e-3 and 9.5e-3 (w) at R/5; 9.6e-4, 7.5e-4, 1.7e-3, 2.7e-3 at R/10,
-  # which takes four times as long; here the source's mean within 0.5 K of theirs over 300
-  # days (docs/measurements.md).
+  # R/5 on the rectangular lattice, the cylinder's best arrangement: the source's mean
+  # within 0.5 K of radial finite volumes over 300 days; R/10 takes four times as long
+  # (docs/measurements.md).
   arrangement: rectangular
   spacing: 0.1
   kernel: gaussian
@@ -40,8 +38,7 @@ time:
   end: 2.592e7
   # days: 0.25, 0.5, 1, 2, 3, 5, 7, 10, 15, 20, 30, 45, 60, 80, 100, 125, 150, 200, 250, 300
   outputs: [21600, 43200, 86400, 172800, 259200, 432000, 604800, 864000, 1.296e+06, 1.728e+06, 2.592e+06, 3.888e+06, 5.184e+06, 6.912e+06, 8.64e+06, 1.08e+07, 1.296e+07, 1.728e+07, 2.16e+07, 2.592e+07]
-  # RKL2, its stages from each step's state (the bound moves as the sand dries): at three
-  # hours the source temperature is within 0.02 K of a one-hour step's.  Krylov is linear
-  # only; TR-BDF2 with Newton took twenty times as long at R/5 over 30 days.
+  # RKL2, its stages from each step's state (the bound moves as the sand dries).  Krylov is
+  # linear only; TR-BDF2's Newton costs far more here (docs/measurements.md).
   integrator: rkl2
   step: 10800

@@ -1,6 +1,6 @@
 # The linear model's counterpart of drying.yaml: the same cylinder, source and sand, with
 # the sand's properties held at its initial state (w = 0.25), as the paper holds its soil's.
-# At this load its water content falls to 0.115 in 300 days; at the paper's load the same
+# At this load its water content falls to 0.116 in 300 days; at the paper's load the same
 # model drives it below zero (figure 8).
 scene: cylinder
 material:

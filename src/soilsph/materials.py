@@ -93,7 +93,7 @@ class Material(ThermalMaterial):
         given = self._given()
         if not self.is_linear or all(isinstance(v, (int, float)) for v in given.values()):
             return self
-        return Material(**{k: self.value_at(k, 0.0) for k in given})
+        return self.model_copy(update={k: self.value_at(k, 0.0) for k in given})
 
     def _given(self) -> dict:
         keys = ("conductivity", "heat_capacity") + (MOISTURE_KEYS if self.has_moisture else ())

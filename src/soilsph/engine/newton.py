@@ -31,6 +31,9 @@ BACKTRACKS = 12
 #: to this relative residual (docs/measurements.md: where the two cost about the same).
 DIRECT_LARGEST = 4_000
 KRYLOV_TOLERANCE = 1e-11
+#: GMRES restarts every GMRES_RESTART iterations (its basis: that many vectors of the
+#: unknowns), at most GMRES_CYCLES times on a new hierarchy.
+GMRES_RESTART, GMRES_CYCLES = 80, 20
 #: A kept multigrid hierarchy is rebuilt once GMRES needs this many times the iterations it
 #: took on the hierarchy when new.
 REBUILD_AFTER = 2
@@ -114,24 +117,29 @@ class _Newton:
         if not self.keeps_hierarchy:
             self._cycles = None
         fresh = self._cycles is None
+        guess = None
         while True:
             if self._cycles is None:
                 self._cycles = self._hierarchies(matrix)
             counted = []
-            # On a kept hierarchy GMRES is given the iterations it may take before a new one pays.
-            most = (80, 20) if fresh else (max(10, REBUILD_AFTER * self._fresh_iterations), 1)
-            x, info = gmres(matrix, rhs, M=self._preconditioner(matrix, self._cycles), rtol=KRYLOV_TOLERANCE,
-                            atol=0.0, restart=most[0], maxiter=most[1], callback=counted.append,
-                            callback_type="pr_norm")
+            # On a kept hierarchy GMRES is given the iterations it may take before a new one
+            # pays; the restart length stays that of a fresh solve, which bounds its memory.
+            budget = GMRES_RESTART * GMRES_CYCLES if fresh else REBUILD_AFTER * max(self._fresh_iterations, 5)
+            restart = min(GMRES_RESTART, budget)
+            x, info = gmres(matrix, rhs, x0=guess, M=self._preconditioner(matrix, self._cycles),
+                            rtol=KRYLOV_TOLERANCE, atol=0.0, restart=restart, maxiter=-(-budget // restart),
+                            callback=counted.append, callback_type="pr_norm")
             self.iterations += len(counted)
             if fresh:
                 self._fresh_iterations = len(counted)
             if info == 0:
                 return x
             if fresh:
+                self._cycles = None  # a hierarchy that failed when new is not kept
                 x[:] = np.nan  # not converged even on a fresh hierarchy: Newton takes this as a failed step
                 return x
-            self._cycles, fresh = None, True  # the state has moved on from the hierarchy: rebuild it
+            # the state has moved on from the hierarchy: rebuild it, from where GMRES got to
+            self._cycles, fresh, guess = None, True, x
 
     def _hierarchies(self, matrix):
         """Classical multigrid on each diagonal block (its symmetric part: the volume-weighted
@@ -241,7 +249,7 @@ def _split(physics, u):
 
 class NonlinearTRBDF2(Integrator, _Newton):
     """TR-BDF2 (as in linear ground) with Newton on each stage: C(w)(theta - r_theta) =
-    c (L(k) theta + q) and w - r_w = c (L(D_w) w + L_series theta), c = gamma dt / 2."""
+    c (L(k) theta + q) and w - r_w = c (L(D_w) w + L_cross theta), c = gamma dt / 2."""
 
     name = "trbdf2"
     gamma = TRBDF2.gamma
@@ -331,7 +339,7 @@ class NonlinearTRBDF2(Integrator, _Newton):
 
 
 class NonlinearSteady(Integrator, _Newton):
-    """The steady state: L(k) theta + q = 0, L(D_w) w + L_series theta = 0, by Newton, with a
+    """The steady state: L(k) theta + q = 0, L(D_w) w + L_cross theta = 0, by Newton, with a
     continuation in the load from the linear solution."""
 
     name = "steady"

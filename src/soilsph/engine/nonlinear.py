@@ -5,11 +5,11 @@
 on the operator's terms, each coefficient a curve per material (``Curves``: piecewise
 linear in the water content or the rise, constant beyond its ends), the pair means those of
 ``interface`` (harmonic for k and D_w, the series rule for D_T across materials), so that
-heat and water are conserved pair by pair as in linear ground.  Within one material D_T's
-mean is its harmonic one: the series rule lets a dry particle (D_T = 0) lose water through
-its wet neighbour's D_T, which dried the drying cylinder below its residual water content
-and ran it 5 K hotter than radial finite volumes at 300 days.  With constant curves it is
-linear ground's semi-discrete system, term for term (the test of these loops).
+heat and water are conserved pair by pair as in linear ground.  Within one material, and
+wherever an end is dry, D_T's mean is its harmonic one: the series rule would let a dry
+particle (D_T = 0) lose water through its wet neighbour's D_T, below the water content at
+which its law stops the flow (docs/measurements.md).  With constant curves it is linear
+ground's semi-discrete system, term for term (the test of these loops).
 
 What an integrator asks: the rate f(u) at a state, the explicit stability bound at that state
 (Gershgorin's, on each block's rows: it moves with the coefficients), and the Jacobian of the
@@ -107,7 +107,7 @@ class NonlinearPhysics:
         pattern.sort_indices()
         diagonal = _positions(pattern, np.arange(n), np.arange(n))
         entry = np.where(read >= 0, _positions(pattern, row, np.where(read >= 0, read, row)), diagonal[row])
-        same = self.material[row] == self.material[partner]  # D_T's pair mean (loops.nonlinear._cross)
+        same = self.material[row] == self.material[partner]  # for D_T's pair mean (loops.nonlinear._cross)
         self._terms = (row_start, read, sign.astype(float), partner, terms.weight[order].astype(float), same,
                        diagonal, entry, pattern)
         # Coefficients beyond the domain, at the initial state (rise 0, water content w0).
@@ -157,7 +157,7 @@ class NonlinearPhysics:
     # -- the rate and its bound --------------------------------------------------------------
 
     def residual(self, theta, w, state: State, out_t, out_w, load: float = 1.0) -> None:
-        """out_t = L(k) theta + load q, out_w = L(D_w) w + L_series theta: the balances, per
+        """out_t = L(k) theta + load q, out_w = L(D_w) w + L_cross theta: the balances, per
         unit volume (W/m^3; 1/s), that the rate divides by C and the steady state zeroes."""
         row_start, read, sign, partner, weight, same = self._terms[:6]
         v = state.values

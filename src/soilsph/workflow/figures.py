@@ -107,7 +107,7 @@ def arrangement(particles_nc, output) -> None:
 
 def rod(run_nc, output) -> None:
     """SPH against the exact solution at each output time, and their difference."""
-    ds, sc = _open(run_nc)
+    ds, sc = _with_exact(run_nc, "fig05")
     x = ds.x.values
     order = np.argsort(x)
     x = x[order]
@@ -208,18 +208,18 @@ def _caption(sc, ds):
             f"{ds.attrs['integrator']}")
 
 
-def _with_exact(run_nc, number):
+def _with_exact(run_nc, figure):
     """The run and its scenario, refused in one line where it has no exact solution to draw."""
     ds, sc = _open(run_nc)
     if "temperature_exact" not in ds:
-        raise InputError(f"figure fig{number:02d}: {run_nc} has no exact solution (ground whose properties follow "
+        raise InputError(f"figure {figure}: {run_nc} has no exact solution (ground whose properties follow "
                          "its state, or a run without one), which this figure draws; drying_maps and "
                          "drying_sources draw a drying cylinder")
     return ds, sc
 
 
 def _profiles(run_nc, output, name, number) -> None:
-    ds, sc = _with_exact(run_nc, number)
+    ds, sc = _with_exact(run_nc, f"fig{number:02d}")
     label, which, err_name, what = _FIELD[name]
     radius = sc.source.radius
     centre, values = radial_means(ds, name)
@@ -249,7 +249,7 @@ HISTORY_RADII = (0.5, 1.0, 1.5, 2.0, 4.0, 6.0)  # r / R
 
 
 def _histories(run_nc, output, name, number) -> None:
-    ds, sc = _with_exact(run_nc, number)
+    ds, sc = _with_exact(run_nc, f"fig{number:02d}")
     label, which, _, what = _FIELD[name]
     radius = sc.source.radius
     # SPH and the exact solution at the particles go through the same ring means and
@@ -448,7 +448,7 @@ def error_profiles(*run_ncs, output) -> None:
         fig = Figure()
         ax = fig.subplots()
         for path in run_ncs:
-            ds, sc = _open(path)
+            ds, sc = _with_exact(path, "error_profiles")
             t = float(ds.time[-1])
             exact_last = ds.temperature_exact.values[-1]
             err = (ds.temperature.values[-1] - exact_last) / (exact_last.max() - sc.initial.temperature)

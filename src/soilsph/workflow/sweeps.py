@@ -40,7 +40,7 @@ PARAMETERS = {
     "operator": "particles.operator",
     "integrator": "time.integrator",
     "step": "time.step",
-    "load": None,  # a factor on every source's strength and power, its schedule's shape kept
+    "load": None,  # no one field: a factor on every source's strength and power, schedules kept (_scale_sources)
 }
 #: A scenario field by its dotted path, list entries by number: ``materials.backfill.conductivity``,
 #: ``sources.0.depth``.
@@ -100,9 +100,10 @@ class Sweep(BaseModel):
         # Snakemake reads the config as YAML 1.1 (1e-4 is text there) and the package as
         # YAML 1.2: one reading, so that both name the points alike.
         vary = {name: [yaml12_number(v) for v in values] for name, values in vary.items()}
-        ratios = vary.get("spacing_ratio", [])
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in ratios):
-            raise ValueError(f"spacing_ratio: each value must be a positive number (got {ratios})")
+        for name in ("spacing_ratio", "load"):
+            given = vary.get(name, [])
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 for v in given):
+                raise ValueError(f"{name}: each value must be a positive number (got {given})")
         for name, values in vary.items():
             if len(set(values)) < len(values):  # 10 and 10.0 too: one place in the gathered grid
                 raise ValueError(f"{name}: give each value once (got {values})")
@@ -179,9 +180,8 @@ def make_point(name: str, sweep: Sweep, scene_path, values: dict) -> SweepPoint:
 
 
 def _scale_sources(data: dict, factor) -> None:
-    """Every source's strength and power (as given: numbers or schedules) times ``factor``."""
-    if not isinstance(factor, (int, float)) or isinstance(factor, bool) or not factor > 0:
-        raise ScenarioError(f"load: a factor on every source's strength must be a positive number (got {factor!r})")
+    """Every source's strength and power (as given: numbers or schedules) times ``factor``
+    (positive: ``Sweep._values``)."""
     blocks = data.get("sources") if isinstance(data.get("sources"), list) else [data.get("source")]
     for block in blocks:
         for key in ("strength", "power"):

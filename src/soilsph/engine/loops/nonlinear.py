@@ -59,12 +59,18 @@ def evaluate(material, start, nodes, values, by_rise, w0, theta, w, out, slope):
 
 
 @nb.njit(cache=True, inline="always")
+def _by_harmonic(same, dt_a, dt_b):
+    """Whether D_T's pair mean is its harmonic one (``_cross``)."""
+    return same or dt_a == 0.0 or dt_b == 0.0
+
+
+@nb.njit(cache=True, inline="always")
 def _cross(same, k_a, dw_a, dt_a, k_b, dw_b, dt_b):
-    """D_T's pair mean: within one material the harmonic mean of D_T, which passes nothing
-    where either end is dry (D_T = 0), as the liquid that is not there cannot move; across
-    materials the series rule, consistent where D_T / D_w jumps.  The two agree where the
-    ends' coefficients are equal."""
-    if same:
+    """D_T's pair mean: within one material, or where either end is dry (D_T = 0), the
+    harmonic mean of D_T, which passes nothing from a dry end, as the liquid that is not
+    there cannot move; otherwise, across materials, the series rule, consistent where
+    D_T / D_w jumps.  The two agree where the ends' coefficients are equal."""
+    if _by_harmonic(same, dt_a, dt_b):
         return _harmonic(dt_a, dt_b)
     return _series(k_a, dw_a, dt_a, k_b, dw_b, dt_b)
 
@@ -122,8 +128,8 @@ def _d_harmonic(a, b):
 @nb.njit(cache=True)
 def jacobian(row_start, read, sign, partner, weight, same, diagonal, entry, n, theta, w, k, dk, dw, ddw, dt, ddt,
              k_rise, dw_rise, dt_rise, tt, tw, wt, ww):
-    """The Jacobian of (L(k) theta, L(D_w) w + L_series theta) at this state, its four blocks'
-    values on the operator's pattern (``entry[t]``: term t's column position, ``diagonal[i]``
+    """The Jacobian of (L(k) theta, L(D_w) w + L_cross theta) at this state, its four blocks'
+    values on the terms' pattern (``entry[t]``: term t's column position, ``diagonal[i]``
     row i's own), each coefficient's slope (dk, ...) taken in its variable (``*_rise[i]``:
     the rise theta, else the water content w).  Beyond the domain a coefficient is fixed."""
     moist = w.size > 0
@@ -162,7 +168,7 @@ def jacobian(row_start, read, sign, partner, weight, same, diagonal, entry, n, t
             if j >= 0:
                 ww[e] += g * mm * s
                 wt[e] += g * cc * s
-            # through D_w, k and D_T of both ends: the series mean's partial derivatives
+            # through D_w, k and D_T of both ends: D_T's pair mean's partial derivatives
             for end in range(2):
                 q, o = (i, p) if end == 0 else (p, i)
                 if q >= n:
@@ -170,7 +176,7 @@ def jacobian(row_start, read, sign, partner, weight, same, diagonal, entry, n, t
                 pos = d if end == 0 else e
                 ka, da, ta, kb, db, tb = k[q], dw[q], dt[q], k[o], dw[o], dt[o]
                 m_dw = _d_harmonic(da, db)
-                if same[t]:  # the harmonic mean of D_T alone
+                if _by_harmonic(same[t], ta, tb):  # the harmonic mean of D_T alone
                     c_dw, c_k, c_t = 0.0, 0.0, _d_harmonic(ta, tb)
                 else:  # the series rule's partial derivatives
                     h = _harmonic(da, db)
