@@ -73,13 +73,13 @@ sweep_sets:
         materials: {}
         regions: []
         initial: {temperature: 15.0}
-        particles.spacing: 0.0125 # m: R/4
+        particles.spacing: 0.02   # m: R/2.5
         sources.0.strength: 2.0e-3  # K/s: 31.4 W/m per cable at load 1
         sources.1.strength: 2.0e-3
         sources.2.strength: 2.0e-3
       vary:
         load: [0.25, 0.5, 0.75, 1.0, 1.25, 1.5]
-        material.conductivity.two_zone.dry: [1.0, 0.5, 0.4]   # W/(m K): 1.0 is soil that does not dry
+        material.conductivity.two_zone.dry: [1.0, 0.4]   # W/(m K): 1.0 is soil that does not dry; 0.4, IEC's nu = 2.5
       figures: [response]
       label: "load (every cable's power over 31.4 W/m)"
   full:
