@@ -227,3 +227,12 @@ def test_the_drying_sources_read_as_hotter_than_the_linear_model(files, drawings
     lines = {l.get_label(): l for l in fig.axes[0].get_lines()}
     drying, linear = lines["soil that dries"].get_ydata(), lines["linear model"].get_ydata()
     assert drying[-1] > linear[-1] and drying[0] == pytest.approx(linear[0], abs=0.05)
+
+
+def test_the_drying_maps_refuse_a_soil_with_no_conductivity_in_one_line(files, tmp_path):
+    """The paper's cylinder gives a thermal diffusivity alone: nothing to map, said in one line."""
+    from soilsph.errors import InputError
+
+    with pytest.raises(InputError, match="given by its thermal diffusivity, with no conductivity to map") as err:
+        figures.draw("drying_maps", files["cylinder"], output=tmp_path / "maps.png")
+    assert "\n" not in str(err.value) and not (tmp_path / "maps.png").exists()

@@ -638,6 +638,9 @@ def drying_maps(run_nc, output) -> None:
     ds, sc = _open(run_nc)
     if "moisture" not in ds:
         raise InputError(f"figure drying_maps: {run_nc} is a run of heat alone; this figure maps the water content")
+    if any(getattr(m, "conductivity", None) is None for m in sc.material_list()):
+        raise InputError(f"figure drying_maps: {run_nc}'s ground is given by its thermal diffusivity, with no "
+                         "conductivity to map; this figure reads a soil given by conductivity and heat capacity")
     x, y = ds.x.values, ds.y.values
     near = ds.r.values <= 6 * sc.source.radius
     picks = _pick_times(ds.time.values, most=3)
