@@ -336,9 +336,6 @@ class VanGenuchten(_Named):
 class Capacity(CapacityLaw):
     tag: ClassVar[str] = "capacity"
 
-    def curve(self) -> Curve:
-        return CapacityLaw.curve(self)
-
 
 def _tagged(*choices):
     return Annotated[Union[tuple(Annotated[c, Tag(f"({c.tag})")] for c in choices)], Discriminator(_law_tag)]

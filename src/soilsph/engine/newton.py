@@ -100,7 +100,6 @@ class _Newton:
     def _init_counts(self):
         self.iterations = 0  # GMRES iterations, all Newton steps
         self.newton_iterations = 0
-        self.newton_failures = 0
         self._cycles = None  # the kept multigrid hierarchy (_hierarchies)
         self._fresh_iterations = 0
 
